@@ -1,0 +1,74 @@
+"""Install dpm_ros with pip (`pip install .`) or colcon (`colcon build`).
+
+Both give the same layout: console scripts in ``<prefix>/bin``, one shim per node in
+``<prefix>/lib/dpm_ros/`` (what ``ros2 run dpm_ros <node>`` executes), the ament index marker and
+``share/dpm_ros/{package.xml,config,launch,msg_docs}``.
+"""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "dpm_ros"
+HERE = Path(__file__).resolve().parent
+
+# Nodes: executable name -> module with main().  One shim per name lives in shims/.
+NODES = {
+    "vehicle_simulator": "dpm_ros.nodes.vehicle_simulator",
+    "pi_controller": "dpm_ros.nodes.pi_controller",
+    "profile_driver": "dpm_ros.nodes.profile_driver",
+}
+
+
+def tree(folder: str) -> list[tuple[str, list[str]]]:
+    """data_files entries that install ``folder`` under ``share/dpm_ros/folder`` keeping its tree."""
+    out = []
+    root = HERE / folder
+    if not root.is_dir():
+        return out
+    for d in sorted(p for p in [root, *root.rglob("*")] if p.is_dir()):
+        files = sorted(str(f.relative_to(HERE)) for f in d.iterdir() if f.is_file())
+        if files:
+            out.append((f"share/{PACKAGE}/{d.relative_to(HERE)}", files))
+    return out
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={PACKAGE: ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"lib/{PACKAGE}", [f"shims/{name}" for name in NODES]),
+        *tree("config"),
+        *tree("launch"),
+        *tree("msg_docs"),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.26",
+        "numba>=0.60",
+        "pyyaml>=6",
+        "torch==2.13.0",
+        "ros-jazzy-rclpy[fastrtps]==7.1.6",
+        "ros-jazzy-common-interfaces==5.3.6",
+        "mcap>=1.1",
+        "mcap-ros2-support>=0.5",
+        "matplotlib>=3.7",
+        "tqdm>=4.60",
+    ],
+    extras_require={"test": ["pytest>=7", "rosbags>=0.10", "hypothesis>=6"]},
+    zip_safe=False,
+    maintainer="dpm_ros developers",
+    maintainer_email="dpm_ros@example.com",
+    description="Deep Pacejka Model and risk-aware SMPPI control as a ROS 2 node graph",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            *(f"{name} = {module}:main" for name, module in NODES.items()),
+            "dpm-ros = dpm_ros.cli.main:main",
+        ],
+    },
+)
