@@ -20,7 +20,13 @@ import numpy as np
 
 from dpm_ros.track.friction_kernel import friction_at
 from dpm_ros.vehicle import layout as L
-from dpm_ros.vehicle.powertrain import engine_torque, shift_torque_factor, torque_converter, update_gearbox
+from dpm_ros.vehicle.powertrain import (
+    effective_ratio,
+    engine_torque,
+    shift_torque_factor,
+    torque_converter,
+    update_gearbox,
+)
 from dpm_ros.vehicle.tire import magic_formula
 
 OMEGA_HOLD = 0.05  # [rad/s] a wheel slower than this that resistances can hold is held at rest
@@ -218,7 +224,7 @@ def advance(s: np.ndarray, gb: np.ndarray, aux: np.ndarray, mu: np.ndarray, n_su
         wheel_friction(s, p, mu, default_mu, poly_xy, poly_start, poly_count, poly_mu, poly_bbox)
         speed_kmh = 3.6 * p[L.R_W] * 0.25 * (s[L.OMEGA] + s[L.OMEGA + 1] + s[L.OMEGA + 2] + s[L.OMEGA + 3])
         update_gearbox(gb, speed_kmh, s[L.THROTTLE], h, p, up_light, up_full)
-        ratio = gear_ratios[int(gb[L.GB_GEAR]) - 1]
+        ratio = effective_ratio(gb, p, gear_ratios)
         factor = shift_torque_factor(gb, p)
         for i in range(4):
             omega_old[i] = s[L.OMEGA + i]
@@ -241,6 +247,6 @@ def advance(s: np.ndarray, gb: np.ndarray, aux: np.ndarray, mu: np.ndarray, n_su
                 s[L.OMEGA + i] = 0.0
     # Ground truth consistent with the final state.
     wheel_friction(s, p, mu, default_mu, poly_xy, poly_start, poly_count, poly_mu, poly_bbox)
-    ratio = gear_ratios[int(gb[L.GB_GEAR]) - 1]
+    ratio = effective_ratio(gb, p, gear_ratios)
     derivative(s, k1, aux, steer_cmd, throttle_cmd, brake_cmd, mu, ratio, shift_torque_factor(gb, p), p,
                curve_rpm, curve_nm)

@@ -103,5 +103,5 @@ A_DELTA_W = 34     # 34..37 per-wheel steer angle
 N_AUX = 38
 
 # --- gearbox state (float64 array) -----------------------------------------------------------
-GB_GEAR, GB_SHIFTING, GB_SHIFT_T, GB_SINCE = 0, 1, 2, 3
-N_GB = 4
+GB_GEAR, GB_SHIFTING, GB_SHIFT_T, GB_SINCE, GB_FROM = 0, 1, 2, 3, 4
+N_GB = 5

@@ -59,7 +59,8 @@ def update_gearbox(gb: np.ndarray, speed_kmh: float, throttle: float, h: float, 
     """Advance the shift logic by ``h`` seconds; starts an up/down shift when the schedule says so.
 
     ``gb`` holds gear, shifting flag, time into the current shift and time since the last shift.
-    The new ratio applies at the start of a shift; the torque dip follows a half sine over it.
+    Over a shift the ratio blends from the old gear's to the new one's (the clutch-to-clutch
+    handover) while the output torque dips along a half sine (:func:`shift_torque_factor`).
     """
     gb[L.GB_SINCE] += h
     if gb[L.GB_SHIFTING] > 0.5:
@@ -71,6 +72,7 @@ def update_gearbox(gb: np.ndarray, speed_kmh: float, throttle: float, h: float, 
     if gb[L.GB_SINCE] < p[L.SHIFT_GAP]:
         return
     gear = int(gb[L.GB_GEAR])
+    gb[L.GB_FROM] = gear
     if gear < 8 and speed_kmh > upshift_speed(gear, throttle, light, full):
         gb[L.GB_GEAR] = gear + 1
     elif gear > 1 and speed_kmh < upshift_speed(gear - 1, throttle, light, full) - p[L.DOWN_HYST]:
@@ -89,6 +91,18 @@ def shift_torque_factor(gb: np.ndarray, p: np.ndarray) -> float:
         return 1.0
     phase = min(1.0, gb[L.GB_SHIFT_T] / p[L.SHIFT_TIME])
     return 1.0 - p[L.SHIFT_DIP] * math.sin(math.pi * phase)
+
+
+@numba.njit(cache=True)
+def effective_ratio(gb: np.ndarray, p: np.ndarray, gear_ratios: np.ndarray) -> float:
+    """Gearbox ratio now: the gear's ratio, or a smooth blend from the previous gear's mid-shift."""
+    new = gear_ratios[int(gb[L.GB_GEAR]) - 1]
+    if gb[L.GB_SHIFTING] < 0.5:
+        return new
+    old = gear_ratios[int(gb[L.GB_FROM]) - 1]
+    phase = min(1.0, gb[L.GB_SHIFT_T] / p[L.SHIFT_TIME])
+    w = phase * phase * (3.0 - 2.0 * phase)
+    return old + (new - old) * w
 
 
 def initial_gear(speed_kmh: float, light: np.ndarray) -> int:

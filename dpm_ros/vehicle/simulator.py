@@ -104,7 +104,7 @@ class VehicleSimulator:
         omega_t = vx / p[L.R_W] * self._ratios[gear - 1] * p[L.FINAL]
         s[L.OMEGA_E] = max(omega_t, p[L.IDLE_RPM] / RPM_PER_RAD_S)
         self._s = s
-        self._gb = np.array([float(gear), 0.0, 0.0, 1e3])
+        self._gb = np.array([float(gear), 0.0, 0.0, 1e3, float(gear)])
         self._brake_cmd = self._throttle_cmd = self._steer_cmd = 0.0
         self.time = 0.0
         self._integrate(0, 0.0, 0.0, 0.0)
