@@ -23,7 +23,7 @@ class PIGains:
     """Gains and limits of the PI speed loop (``config/pi_controller.yaml``)."""
 
     kp: float = 0.35            # effort per m/s of speed error
-    ki: float = 0.12            # effort per m of integrated error
+    ki: float = 0.05            # effort per m of integrated error
     kff: float = 0.012          # feed-forward effort per m/s of v_des (rolling + aero drag)
     integral_limit: float = 4.0  # |∫e| bound [m]
     brake_ratio: float = 0.6    # brake pedal per unit negative effort

@@ -1,0 +1,1 @@
+"""The ``dpm-ros`` umbrella command; one module per subcommand."""

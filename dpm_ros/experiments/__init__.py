@@ -1,0 +1,1 @@
+"""Runs of the whole loop (simulator, low-level and high-level control), in-process or over ROS."""

@@ -1,0 +1,64 @@
+"""PNG plots of a drive: trajectory on the track, speed vs v_des, steering, lateral tire forces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from dpm_ros.experiments.drive_log import DriveLog  # noqa: E402
+
+
+def plot_drive(log: DriveLog, track, path: str | Path, title: str = "") -> Path:
+    """Write a 2×2 figure for ``log`` on ``track`` to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    ax = axes[0, 0]
+    try:
+        from dpm_ros.track.plot import plot_track
+
+        plot_track(track, ax=ax)
+    except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
+        pass
+    ax.plot(log.column("x"), log.column("y"), "r-", lw=1.2, label="vehicle")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best")
+    ax.set_title("trajectory")
+    t = log.column("t")
+    ax = axes[0, 1]
+    ax.plot(t, log.column("v_des"), "k--", label="v_des")
+    ax.plot(t, log.column("vx"), "b-", label="vx")
+    ax2 = ax.twinx()
+    ax2.step(t, log.column("gear"), "g-", where="post", alpha=0.5, label="gear")
+    ax2.set_ylabel("gear")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("speed [m/s]")
+    ax.legend(loc="upper left")
+    ax.set_title("speed tracking (PI)")
+    ax = axes[1, 0]
+    ax.plot(t, log.column("steer_cmd"), "k--", label="δ command")
+    ax.plot(t, log.column("steer"), "m-", label="δ applied")
+    ax.plot(t, log.column("throttle_cmd"), "g-", alpha=0.6, label="throttle")
+    ax.plot(t, log.column("brake_cmd"), "r-", alpha=0.6, label="brake")
+    ax.set_xlabel("t [s]")
+    ax.legend(loc="best")
+    ax.set_title("commands")
+    ax = axes[1, 1]
+    ax.plot(t, log.column("fy_front"), label="Fy,f (ground truth)")
+    ax.plot(t, log.column("fy_rear"), label="Fy,r (ground truth)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("lateral axle force [N]")
+    ax.legend(loc="best")
+    ax.set_title("lateral tire forces")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
