@@ -26,7 +26,8 @@ demo: $(STAMP)
 	$(VENV)/bin/dpm-ros demo
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q test
+	@rc=0; $(VENV)/bin/python -m pytest -q test || rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 bench: $(STAMP)
 	$(VENV)/bin/dpm-ros bench sim

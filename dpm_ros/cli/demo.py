@@ -2,7 +2,7 @@
 
 Until the SMPPI controller lands (issue [D]) this starts the simulator (lockstep), the PI low-level
 controller and the scripted profile driver as separate ROS processes, drives the demo profile on
-the circular track, prints a summary, writes the log CSV and a PNG under ``runs/demo/``, and checks
+flat ground, prints a summary, writes the log CSV and a PNG under ``runs/demo/``, and checks
 that an in-process run of the same profile gives bit-identical states.
 """
 
@@ -17,7 +17,7 @@ from dpm_ros.cli.common import add_track_args, positive_float
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the main job: the ROS graph drives a scripted profile",
                        description=__doc__)
-    add_track_args(p, default="circle")
+    add_track_args(p, default="flat_ground")
     p.add_argument("--profile", default="demo", help="profile name or YAML path")
     p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
     p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from dpm_ros.control.pi import load_pi_gains
     from dpm_ros.control.profile import load_profile
-    from dpm_ros.experiments.drive_log import format_summary
+    from dpm_ros.experiments.drive_log import compare_logs, format_summary
     from dpm_ros.experiments.graph_drive import GraphDriveConfig, run_graph_drive
     from dpm_ros.experiments.plots import plot_drive
     from dpm_ros.experiments.scripted_drive import ScriptedDriveConfig, run_scripted_drive
@@ -50,10 +50,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_compare:
         ref = run_scripted_drive(ScriptedDriveConfig(track=track, profile=profile, duration=duration,
                                                      gains=load_pi_gains()))
-        n = min(len(ref), len(log))
-        same = n > 0 and ref.rows[:n] == log.rows[:n]
-        print(f"in-process run of the same profile: {'bit-identical' if same else 'DIFFERENT'} "
-              f"over {n} steps")
+        same, why = compare_logs(ref, log)
+        print(f"in-process run of the same profile: {'bit-identical' if same else 'DIFFERENT: ' + why} "
+              f"({len(log)} steps)")
         if not same:
             return 1
     return 0

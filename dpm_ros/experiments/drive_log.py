@@ -60,6 +60,21 @@ class DriveLog:
         }
 
 
+def compare_logs(a: DriveLog, b: DriveLog, yaw_atol: float = 1e-12) -> tuple[bool, str]:
+    """Exact comparison of two logs, except yaw (a quaternion round trip on the graph).
+
+    Returns (same, reason).
+    """
+    if len(a) != len(b):
+        return False, f"{len(a)} vs {len(b)} steps"
+    yaw = COLUMNS.index("yaw")
+    for k, (ra, rb) in enumerate(zip(a.rows, b.rows)):
+        for i, (va, vb) in enumerate(zip(ra, rb)):
+            if va != vb and not (i == yaw and abs(va - vb) <= yaw_atol):
+                return False, f"step {k} column {COLUMNS[i]}: {va!r} != {vb!r}"
+    return True, "identical"
+
+
 def format_summary(summary: dict[str, float]) -> str:
     width = max(len(k) for k in summary)
     return "\n".join(f"  {k:<{width}}  {v:.3f}" if isinstance(v, float) else f"  {k:<{width}}  {v}"

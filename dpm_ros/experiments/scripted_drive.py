@@ -2,7 +2,7 @@
 
 The step order is the one the lockstep ROS graph follows, message for message: the simulator's
 state at t_k, the profile's (δ, v_des) for t_k, the PI's pedals for t_k, then one control period.
-Times pass through message-stamp quantization (:mod:`dpm_ros.timebase`) like they do on the graph.
+Times are integer nanoseconds with the nodes' arithmetic (:mod:`dpm_ros.timebase`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from dpm_ros.control.pi import PIGains, PISpeedController
 from dpm_ros.control.profile import ScriptedProfile
 from dpm_ros.experiments.drive_log import DriveLog
-from dpm_ros.timebase import quantize
+from dpm_ros.timebase import ns_to_sec, sec_to_ns
 from dpm_ros.track import Track
 from dpm_ros.vehicle import VehicleObservation, VehicleParams, VehicleSimulator
 
@@ -29,16 +29,16 @@ class ScriptedDriveConfig:
 
 
 class PiStep:
-    """The PI node's arithmetic for one synchronized (odometry, v_des) pair."""
+    """The PI node's arithmetic for one synchronized (odometry, v_des) pair at stamp ``ns``."""
 
-    def __init__(self, gains: PIGains | None, control_dt: float) -> None:
+    def __init__(self, gains: PIGains | None, rate_hz: float) -> None:
         self.pi = PISpeedController(gains)
-        self.control_dt = control_dt
-        self.last_t: float | None = None
+        self.rate_hz = rate_hz
+        self.prev_ns: int | None = None
 
-    def __call__(self, t: float, v_des: float, vx: float) -> tuple[float, float]:
-        dt = self.control_dt if self.last_t is None else t - self.last_t
-        self.last_t = t
+    def __call__(self, ns: int, v_des: float, vx: float) -> tuple[float, float]:
+        dt = 1.0 / self.rate_hz if self.prev_ns is None else (ns - self.prev_ns) * 1e-9
+        self.prev_ns = ns
         return self.pi.update(v_des, vx, dt)
 
 
@@ -54,7 +54,7 @@ def run_scripted_drive(cfg: ScriptedDriveConfig, progress: bool = False) -> Driv
     """Drive ``cfg.profile`` for ``cfg.duration`` seconds; returns one row per control step."""
     sim = VehicleSimulator(cfg.params, cfg.track, control_dt=cfg.control_dt, substep=cfg.substep)
     obs = sim.reset()
-    pi = PiStep(cfg.gains, cfg.control_dt)
+    pi = PiStep(cfg.gains, 1.0 / cfg.control_dt)
     log = DriveLog()
     n = round(cfg.duration / cfg.control_dt)
     steps = range(n)
@@ -62,11 +62,11 @@ def run_scripted_drive(cfg: ScriptedDriveConfig, progress: bool = False) -> Driv
         from tqdm import tqdm
 
         steps = tqdm(steps, desc="sim", unit="step")
-    t0 = quantize(obs.t)
+    ns0 = sec_to_ns(obs.t)
     for _ in steps:
-        t = quantize(obs.t)
-        steer, v_des = cfg.profile(t - t0)
-        thr, brk = pi(t, v_des, obs.vx)
-        log_row(log, t, obs, steer, v_des, thr, brk)
+        ns = sec_to_ns(obs.t)
+        steer, v_des = cfg.profile((ns - ns0) * 1e-9)
+        thr, brk = pi(ns, v_des, obs.vx)
+        log_row(log, ns_to_sec(ns), obs, steer, v_des, thr, brk)
         obs = sim.step(steer, thr, brk)
     return log

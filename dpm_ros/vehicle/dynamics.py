@@ -32,7 +32,7 @@ from dpm_ros.vehicle.tire import magic_formula
 OMEGA_HOLD = 0.05  # [rad/s] a wheel slower than this that resistances can hold is held at rest
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def wheel_positions(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame (x, y) of the wheel contact points, order fl, fr, rl, rr."""
     lf = p[L.LF]
@@ -42,7 +42,7 @@ def wheel_positions(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return xs, ys
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def derivative(s: np.ndarray, ds: np.ndarray, aux: np.ndarray, steer_cmd: float, throttle_cmd: float,
                brake_cmd: float, mu: np.ndarray, gear_ratio: float, torque_factor: float,
                p: np.ndarray, curve_rpm: np.ndarray, curve_nm: np.ndarray) -> None:
@@ -182,7 +182,7 @@ def derivative(s: np.ndarray, ds: np.ndarray, aux: np.ndarray, steer_cmd: float,
     aux[L.A_AY] = ay
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def wheel_friction(s: np.ndarray, p: np.ndarray, mu: np.ndarray, default_mu: float, poly_xy: np.ndarray,
                    poly_start: np.ndarray, poly_count: np.ndarray, poly_mu: np.ndarray,
                    poly_bbox: np.ndarray) -> None:
@@ -199,7 +199,7 @@ def wheel_friction(s: np.ndarray, p: np.ndarray, mu: np.ndarray, default_mu: flo
         mu[i] = friction_at(wx, wy, default_mu, poly_xy, poly_start, poly_count, poly_mu, poly_bbox)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def advance(s: np.ndarray, gb: np.ndarray, aux: np.ndarray, mu: np.ndarray, n_sub: int, h: float,
             steer_cmd: float, throttle_cmd: float, brake_prev: float, brake_cmd: float,
             brake_switch_in: float, p: np.ndarray, curve_rpm: np.ndarray, curve_nm: np.ndarray,

@@ -17,7 +17,7 @@ from dpm_ros.vehicle import layout as L
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def engine_torque(throttle: float, omega_e: float, p: np.ndarray, curve_rpm: np.ndarray,
                   curve_nm: np.ndarray) -> float:
     """Crank torque [N m]: full-load curve × throttle, drag when closed, idle governor, rev limit."""
@@ -33,7 +33,7 @@ def engine_torque(throttle: float, omega_e: float, p: np.ndarray, curve_rpm: np.
     return throttle * t_max - (1.0 - throttle) * drag + governor
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def torque_converter(omega_e: float, omega_t: float, p: np.ndarray) -> tuple[float, float]:
     """(pump torque, turbine torque) [N m] for engine speed ``omega_e`` and turbine ``omega_t``."""
     k = p[L.TC_K]
@@ -46,14 +46,14 @@ def torque_converter(omega_e: float, omega_t: float, p: np.ndarray) -> tuple[flo
     return pump, ratio * pump
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def upshift_speed(gear: int, throttle: float, light: np.ndarray, full: np.ndarray) -> float:
     """Vehicle speed [km/h] above which ``gear`` shifts up, for pedal ``throttle``."""
     w = min(1.0, max(0.0, (throttle - 0.2) / 0.7))
     return light[gear - 1] + w * (full[gear - 1] - light[gear - 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def update_gearbox(gb: np.ndarray, speed_kmh: float, throttle: float, h: float, p: np.ndarray,
                    light: np.ndarray, full: np.ndarray) -> None:
     """Advance the shift logic by ``h`` seconds; starts an up/down shift when the schedule says so.
@@ -84,7 +84,7 @@ def update_gearbox(gb: np.ndarray, speed_kmh: float, throttle: float, h: float, 
     gb[L.GB_SINCE] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def shift_torque_factor(gb: np.ndarray, p: np.ndarray) -> float:
     """Fraction of turbine torque reaching the output during a shift (1 outside shifts)."""
     if gb[L.GB_SHIFTING] < 0.5:
@@ -93,7 +93,7 @@ def shift_torque_factor(gb: np.ndarray, p: np.ndarray) -> float:
     return 1.0 - p[L.SHIFT_DIP] * math.sin(math.pi * phase)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def effective_ratio(gb: np.ndarray, p: np.ndarray, gear_ratios: np.ndarray) -> float:
     """Gearbox ratio now: the gear's ratio, or a smooth blend from the previous gear's mid-shift."""
     new = gear_ratios[int(gb[L.GB_GEAR]) - 1]

@@ -17,7 +17,7 @@ import numpy as np
 from dpm_ros.vehicle import layout as L
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, error_model="numpy")
 def magic_formula(kappa: float, alpha: float, fz: float, mu: float, p: np.ndarray) -> tuple[float, float]:
     """Tire forces (Fx, Fy) [N] for slip ratio ``kappa``, slip angle ``alpha`` [rad] (ISO sign:
     positive α gives positive Fy), vertical load ``fz`` [N] and road friction ``mu``."""
@@ -42,10 +42,10 @@ def magic_formula(kappa: float, alpha: float, fz: float, mu: float, p: np.ndarra
     by = ky / (cy * dy + 1e-9)
     bya = by * alpha
     fy0 = dy * math.sin(cy * math.atan(bya - ey * (bya - math.atan(bya))))
-    # Combined slip weighting.
-    bxa = p[L.RBX1] * math.cos(math.atan(p[L.RBX2] * kappa))
+    # Combined slip weighting (cos(atan(x)) written as 1/sqrt(1 + x²)).
+    bxa = p[L.RBX1] / math.sqrt(1.0 + (p[L.RBX2] * kappa) ** 2)
     gxa = math.cos(p[L.RCX1] * math.atan(bxa * alpha))
-    byk = p[L.RBY1] * math.cos(math.atan(p[L.RBY2] * alpha))
+    byk = p[L.RBY1] / math.sqrt(1.0 + (p[L.RBY2] * alpha) ** 2)
     gyk = math.cos(p[L.RCY1] * math.atan(byk * kappa))
     return gxa * fx0, gyk * fy0
 
