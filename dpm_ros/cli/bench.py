@@ -43,20 +43,59 @@ def bench_in_process(seconds: float) -> float:
     return (len(log) * 0.1) / wall
 
 
+def bench_graph(seconds: float) -> float:
+    """Real-time factor of vehicle_simulator (lockstep) + pi_controller + profile_driver processes.
+
+    Measured between the first and the last odometry stamp seen by an odometry-only monitor, so
+    process start-up and discovery are excluded and the monitor adds almost no load.
+    """
+    import os
+    import tempfile
+
+    from dpm_ros.graph.env import isolated_ros_env
+    from dpm_ros.graph.monitor import GraphMonitor
+    from dpm_ros.graph.processes import NodeGraph
+    from dpm_ros.paths import config_file
+
+    env = isolated_ros_env()
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        with GraphMonitor(topics=("odom",)) as mon, \
+                NodeGraph(env=env, log_dir=tempfile.mkdtemp(prefix="dpm_ros_bench_")) as graph:
+            graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
+            graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")])
+            sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
+                              params={"mode": "lockstep", "track": "six_corner", "max_duration": seconds,
+                                      "wait_for_subscribers": 3})  # PI, driver, monitor
+            if not mon.spin_until(lambda: not sim.running(), 60.0 + 5.0 * seconds):
+                raise RuntimeError(f"graph benchmark did not finish; logs in {graph.log_dir}")
+            mon.spin_for(0.2)
+            odom = mon.odom
+            if len(odom) < 10 or graph.stop_all().get("vehicle_simulator") != 0:
+                raise RuntimeError(f"graph benchmark failed; logs in {graph.log_dir}")
+            first = min(odom, key=lambda r: r.t_ns)
+            last = max(odom, key=lambda r: r.t_ns)
+            moving = [r for r in odom if r.t_ns > first.t_ns]
+            start = min(moving, key=lambda r: r.wall)  # wall clock of the first stepped state
+            return (last.t_ns - start.t_ns) * 1e-9 / max(last.wall - start.wall, 1e-9)
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def run_sim(args: argparse.Namespace) -> int:
     result: dict[str, object] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip()}
     rt = bench_in_process(args.seconds)
     result["in_process_rt_factor"] = rt
     print(f"in-process:       {rt:8.1f} x real time  ({args.seconds:.0f} s simulated, target >= 100)")
     if not args.skip_graph:
-        from dpm_ros.experiments.graph_drive import GraphDriveConfig, run_graph_drive
-        from dpm_ros.control.profile import load_profile
-
-        cfg = GraphDriveConfig(track="six_corner", profile=load_profile("demo"),
-                               duration=args.graph_seconds)
-        run = run_graph_drive(cfg)
-        result["graph_lockstep_rt_factor"] = run.rt_factor
-        print(f"graph (lockstep): {run.rt_factor:8.1f} x real time  ({args.graph_seconds:.0f} s simulated, "
+        rt_graph = bench_graph(args.graph_seconds)
+        result["graph_lockstep_rt_factor"] = rt_graph
+        print(f"graph (lockstep): {rt_graph:8.1f} x real time  ({args.graph_seconds:.0f} s simulated, "
               "target >= 20)")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -72,8 +72,9 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     sim_params = {
         "mode": "lockstep",
         "track": cfg.track,
-        "max_duration": (n_steps - 1) * 0.1,
+        "max_duration": n_steps * 0.1,  # one step more than logged: its commands close the last row
         "wait_for_subscribers": 3,  # pi_controller, profile_driver and the monitor
+        "wait_for_all_outputs": True,
         **({"mu": float(cfg.mu)} if cfg.mu is not None and math.isfinite(cfg.mu) else {}),
         **({"corner_mu": [float(v) for v in cfg.corner_mu]} if cfg.corner_mu else {}),
         **cfg.sim_params,
@@ -84,15 +85,18 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     os.environ.update(env)  # the monitor lives in this process and must join the same domain
     try:
         with GraphMonitor() as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
-            graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
-                        params=sim_params)
             graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
             graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")],
                         params={"profile": str(_profile_file(cfg.profile, log_dir))})
+            # The commanders' publishers reach the monitor before the simulator exists, and the
+            # simulator waits for the monitor before t_0: no message of the run is missed.
+            if not mon.wait_for_publishers(["steering_cmd", "v_des", "pedal_cmd"], timeout=cfg.startup_timeout):
+                raise GraphDriveError(f"pi_controller/profile_driver did not come up; logs in {log_dir}")
+            sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
+                              params=sim_params)
             if not mon.spin_until(lambda: len(mon.odom) > 0, cfg.startup_timeout):
                 raise GraphDriveError(f"no odometry within {cfg.startup_timeout:.0f} s; node logs in {log_dir}")
             t0 = time.monotonic()
-            sim = graph.processes[0]
             budget = cfg.startup_timeout + 10.0 * cfg.duration
             done = mon.spin_until(lambda: not sim.running(), budget)
             wall = time.monotonic() - t0
@@ -101,7 +105,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
                 raise GraphDriveError(f"simulator did not finish {cfg.duration:.0f} s within {budget:.0f} s; "
                                       f"node logs in {log_dir}")
             rcs = graph.stop_all()
-            log = join_records(mon)
+            log = join_records(mon, limit=n_steps)
     finally:
         for k, v in old.items():
             if v is None:
@@ -114,7 +118,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     return GraphDriveResult(log=log, wall_s=wall, returncodes=rcs)
 
 
-def join_records(mon) -> DriveLog:
+def join_records(mon, limit: int | None = None) -> DriveLog:
     """One :class:`DriveLog` row per odometry stamp that every other topic answered too."""
     from dpm_ros.graph.monitor import unique_by_stamp
 
@@ -136,4 +140,6 @@ def join_records(mon) -> DriveLog:
                    engine_rpm=float(st["engine_rpm"]), fy_front=front[ns].fy, fy_rear=rear[ns].fy,
                    alpha_front=slip[ns].alpha_front, alpha_rear=slip[ns].alpha_rear,
                    mu_min=min(float(st[f"mu_{w}"]) for w in ("fl", "fr", "rl", "rr")))
+        if limit is not None and len(log) >= limit:
+            break
     return log

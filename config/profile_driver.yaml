@@ -1,0 +1,7 @@
+# profile_driver parameters.  It answers each odometry stamp, so it needs no timer; use_sim_time makes
+# its log stamps (and anything clock-based) follow the simulator's /clock.
+profile_driver:
+  ros__parameters:
+    use_sim_time: true
+    profile: demo             # config/profiles/<name>.yaml or a path
+    exit_when_done: false

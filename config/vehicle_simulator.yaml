@@ -1,0 +1,26 @@
+# vehicle_simulator parameters (ros2 run dpm_ros vehicle_simulator --ros-args --params-file <this>).
+# Floats may be written as integers.  See msg_docs/ for the topics and the lockstep protocol.
+vehicle_simulator:
+  ros__parameters:
+    mode: realtime            # realtime (wall-timer pacing) | lockstep (step when commands for t_k arrived)
+    rate_hz: 10.0             # control / odometry rate [Hz] (read-only after start)
+    speed_factor: 1.0         # realtime: sim seconds per wall second
+    substep: 0.001            # physics step [s] (read-only after start)
+    track: flat_ground        # config/tracks/<name>.yaml or a path; applied at start and on ~/reset
+    mu: .nan                  # friction everywhere; .nan = the track's own
+    # corner_mu: [0.45, 0.55, 0.65, 0.75, 0.85, 0.95]   # one per corner patch; omit = the track's own
+    start_x: .nan             # start pose in map [m, m, rad]; .nan = the track's start pose
+    start_y: .nan
+    start_yaw: .nan
+    start_v: 0.0              # start speed [m/s]
+    vehicle_config: ""        # vehicle YAML; "" = config/vehicle.yaml
+    command_timeout: 0.5      # [s sim] older pedal commands -> failsafe braking
+    failsafe_brake: 0.5       # brake pedal of the failsafe
+    lockstep_timeout: 1.0     # [s wall] lockstep: step with the held command after this long
+    lockstep_resend: 0.1      # [s wall] lockstep: republish the current odometry this often while waiting
+    lockstep_inputs: [steering, pedals]
+    publish_ground_truth: true
+    publish_clock: true
+    wait_for_subscribers: 0   # lockstep: before t_0 also wait for this many odometry subscribers
+    wait_for_all_outputs: false  # ... and for one subscriber on every other output
+    max_duration: 0.0         # [s sim] stop and exit 0 after this; 0 = unlimited

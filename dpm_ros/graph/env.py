@@ -1,0 +1,87 @@
+"""Environment for ROS processes that must stay on this machine, each test session in its own domain."""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+from collections.abc import Mapping
+
+#: Domain ids tried by :func:`pick_domain_id` (Fast DDS port arithmetic allows at most 232).
+DOMAIN_RANGE = (100, 232)
+_PORT_BASE, _DOMAIN_GAIN = 7400, 250  # RTPS well-known ports: 7400 + 250·domain + offset
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(("", port))
+        except OSError:
+            return False
+    return True
+
+
+def domain_looks_free(domain_id: int) -> bool:
+    """True when no DDS participant on this host seems to use ``domain_id``.
+
+    Checks the discovery (7400 + 250·d) and the first participant's unicast metatraffic port
+    (7410 + 250·d); a participant holding either makes the bind fail.  A heuristic: a participant
+    that starts after the check can still collide, which is why the id also depends on the pid.
+    """
+    base = _PORT_BASE + _DOMAIN_GAIN * domain_id
+    return _port_free(base) and _port_free(base + 10)
+
+
+def pick_domain_id(seed: int | None = None, lo: int = DOMAIN_RANGE[0], hi: int = DOMAIN_RANGE[1]) -> int:
+    """A domain id in [lo, hi] starting from ``seed`` (default: the pid) that looks unused."""
+    span = hi - lo + 1
+    start = (os.getpid() if seed is None else seed) % span
+    for i in range(span):
+        d = lo + (start + i) % span
+        if domain_looks_free(d):
+            return d
+    return lo + start
+
+
+def isolated_ros_env(domain_id: int | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """A copy of ``base`` (default ``os.environ``) for ROS processes that stay on this machine.
+
+    Sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``ROS_DOMAIN_ID`` (``domain_id`` or
+    :func:`pick_domain_id`), ``AMENT_PREFIX_PATH=sys.prefix`` and unbuffered, uncoloured output;
+    removes ``ROS_STATIC_PEERS`` and the deprecated ``ROS_LOCALHOST_ONLY`` so nothing widens discovery.
+    """
+    env = dict(os.environ if base is None else base)
+    env.pop("ROS_STATIC_PEERS", None)
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(pick_domain_id() if domain_id is None else int(domain_id))
+    env["AMENT_PREFIX_PATH"] = sys.prefix
+    env["PYTHONUNBUFFERED"] = "1"
+    env["RCUTILS_COLORIZED_OUTPUT"] = "0"
+    return env
+
+
+_MARKER = "DPM_ROS_ISOLATED_DOMAIN"
+
+
+def session_env() -> dict[str, str]:
+    """This process's environment if :func:`apply_isolated_env` set it up, else a fresh isolated one."""
+    if os.environ.get(_MARKER) and os.environ.get(_MARKER) == os.environ.get("ROS_DOMAIN_ID"):
+        return dict(os.environ)
+    return isolated_ros_env()
+
+
+def apply_isolated_env() -> dict[str, str]:
+    """Make this process (and its children) use an isolated environment; idempotent per process tree.
+
+    Test conftests call this at import, before rclpy initialises, so a pytest session picks one
+    domain id and every in-process node and started process shares it.
+    """
+    if os.environ.get(_MARKER) and os.environ.get(_MARKER) == os.environ.get("ROS_DOMAIN_ID"):
+        return dict(os.environ)
+    env = isolated_ros_env()
+    env[_MARKER] = env["ROS_DOMAIN_ID"]
+    os.environ.update(env)
+    for key in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
+        os.environ.pop(key, None)
+    return dict(os.environ)

@@ -1,0 +1,278 @@
+"""GraphMonitor: an rclpy node that records the dpm_ros topics into lists (tests, demo summaries).
+
+It runs in its own rclpy context and executor, so it can live inside a pytest process next to
+other contexts; use it as a context manager::
+
+    with GraphMonitor(topics=("odom", "actuators")) as mon:
+        assert mon.wait_for_publishers(["odom"], timeout=10)
+        mon.spin_until(lambda: len(mon.odom) >= 50, timeout=20)
+
+Records are NamedTuples with the stamp ``t_ns`` (sim time) and ``wall`` (``time.monotonic()`` at
+reception).  Lockstep resends show up as repeated stamps; :func:`unique_by_stamp` drops them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, NamedTuple, TypeVar
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from dpm_ros.nodes import common as c
+
+
+class OdomRecord(NamedTuple):
+    t_ns: int
+    x: float
+    y: float
+    yaw: float
+    vx: float
+    vy: float
+    r: float
+    qz: float
+    qw: float
+    wall: float
+
+
+class PedalRecord(NamedTuple):
+    t_ns: int
+    throttle: float
+    brake: float
+    wall: float
+
+
+class SteeringRecord(NamedTuple):
+    t_ns: int
+    steer: float
+    wall: float
+
+
+class VdesRecord(NamedTuple):
+    t_ns: int
+    v_des: float
+    wall: float
+
+
+class ActuatorRecord(NamedTuple):
+    t_ns: int
+    steer: float
+    throttle: float
+    brake: float
+    gear: int
+    wall: float
+
+
+class WrenchRecord(NamedTuple):
+    t_ns: int
+    fx: float
+    fy: float
+    fz: float
+    wall: float
+
+
+class SlipRecord(NamedTuple):
+    t_ns: int
+    alpha_front: float
+    alpha_rear: float
+    beta: float
+    wall: float
+
+
+class WheelsRecord(NamedTuple):
+    t_ns: int
+    speed: tuple[float, ...]
+    torque: tuple[float, ...]
+    wall: float
+
+
+class StatusRecord(NamedTuple):
+    t_ns: int
+    values: dict[str, str]
+    wall: float
+
+
+class ClockRecord(NamedTuple):
+    t_ns: int
+    wall: float
+
+
+#: Topic keys accepted by ``GraphMonitor(topics=...)``.
+TOPICS: dict[str, tuple[str, type]] = {
+    "odom": (c.TOPIC_ODOM, Odometry),
+    "pedal_cmd": (c.TOPIC_PEDALS, JointState),
+    "steering_cmd": (c.TOPIC_STEERING, JointState),
+    "v_des": (c.TOPIC_V_DES, TwistStamped),
+    "actuators": (c.TOPIC_ACTUATORS, JointState),
+    "clock": (c.TOPIC_CLOCK, Clock),
+    "front_axle_wrench": (c.TOPIC_GT_FRONT_WRENCH, WrenchStamped),
+    "rear_axle_wrench": (c.TOPIC_GT_REAR_WRENCH, WrenchStamped),
+    "slip_angles": (c.TOPIC_GT_SLIP, Vector3Stamped),
+    "wheels": (c.TOPIC_GT_WHEELS, JointState),
+    "vehicle_status": (c.TOPIC_GT_STATUS, DiagnosticArray),
+}
+GROUND_TRUTH = ("front_axle_wrench", "rear_axle_wrench", "slip_angles", "wheels", "vehicle_status")
+DEFAULT_TOPICS = ("odom", "pedal_cmd", "steering_cmd", "v_des", "actuators", *GROUND_TRUTH)
+
+R = TypeVar("R", bound=tuple)
+
+
+def unique_by_stamp(records: Iterable[R]) -> list[R]:
+    """First record of each stamp, in arrival order (drops lockstep resends)."""
+    seen: set[int] = set()
+    out = []
+    for rec in records:
+        if rec.t_ns not in seen:
+            seen.add(rec.t_ns)
+            out.append(rec)
+    return out
+
+
+def _joint(msg: JointState, name: str) -> float:
+    return float(msg.position[list(msg.name).index(name)])
+
+
+class GraphMonitor(Node):
+    """Records ``topics`` (keys of :data:`TOPICS`) into ``self.records[key]`` (also attributes)."""
+
+    def __init__(self, topics: Sequence[str] = DEFAULT_TOPICS, *, name: str = "dpm_ros_monitor",
+                 namespace: str = "", qos: Any = None, args: list[str] | None = None) -> None:
+        unknown = [t for t in topics if t not in TOPICS]
+        if unknown:
+            raise ValueError(f"unknown monitor topics {unknown}; known: {', '.join(TOPICS)}")
+        self._context = Context()
+        rclpy.init(args=args or [], context=self._context,
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        super().__init__(name, namespace=namespace, context=self._context)
+        self._executor = c.make_executor(context=self._context)
+        self._executor.add_node(self)
+        self.records: dict[str, list[Any]] = {key: [] for key in TOPICS}
+        self.subscriptions_by_key: dict[str, Any] = {}
+        for key in topics:
+            topic, msg_type = TOPICS[key]
+            q = c.CLOCK_QOS if key == "clock" else (qos or c.STATE_QOS)
+            self.subscriptions_by_key[key] = self.create_subscription(
+                msg_type, topic, self._recorder(key), q)
+        self._closed = False
+
+    # ---- recording ----------------------------------------------------------------------------
+    def _recorder(self, key: str) -> Callable[[Any], None]:
+        out = self.records[key]
+        convert = getattr(self, f"_rec_{key}")
+
+        def cb(msg: Any) -> None:
+            out.append(convert(msg, time.monotonic()))
+
+        return cb
+
+    @staticmethod
+    def _rec_odom(msg: Odometry, wall: float) -> OdomRecord:
+        s = c.state_from_odometry(msg)
+        q = msg.pose.pose.orientation
+        return OdomRecord(s.t_ns, s.x, s.y, s.yaw, s.vx, s.vy, s.r, float(q.z), float(q.w), wall)
+
+    @staticmethod
+    def _rec_pedal_cmd(msg: JointState, wall: float) -> PedalRecord:
+        return PedalRecord(c.stamp_to_ns(msg.header.stamp), _joint(msg, c.JOINT_THROTTLE),
+                           _joint(msg, c.JOINT_BRAKE), wall)
+
+    @staticmethod
+    def _rec_steering_cmd(msg: JointState, wall: float) -> SteeringRecord:
+        return SteeringRecord(c.stamp_to_ns(msg.header.stamp), _joint(msg, c.JOINT_STEERING), wall)
+
+    @staticmethod
+    def _rec_v_des(msg: TwistStamped, wall: float) -> VdesRecord:
+        return VdesRecord(c.stamp_to_ns(msg.header.stamp), float(msg.twist.linear.x), wall)
+
+    @staticmethod
+    def _rec_actuators(msg: JointState, wall: float) -> ActuatorRecord:
+        a = c.actuators_from_msg(msg)
+        return ActuatorRecord(a.t_ns, a.steer, a.throttle, a.brake, a.gear, wall)
+
+    @staticmethod
+    def _rec_clock(msg: Clock, wall: float) -> ClockRecord:
+        return ClockRecord(c.stamp_to_ns(msg.clock), wall)
+
+    @staticmethod
+    def _wrench(msg: WrenchStamped, wall: float) -> WrenchRecord:
+        f = msg.wrench.force
+        return WrenchRecord(c.stamp_to_ns(msg.header.stamp), float(f.x), float(f.y), float(f.z), wall)
+
+    _rec_front_axle_wrench = _wrench
+    _rec_rear_axle_wrench = _wrench
+
+    @staticmethod
+    def _rec_slip_angles(msg: Vector3Stamped, wall: float) -> SlipRecord:
+        v = msg.vector
+        return SlipRecord(c.stamp_to_ns(msg.header.stamp), float(v.x), float(v.y), float(v.z), wall)
+
+    @staticmethod
+    def _rec_wheels(msg: JointState, wall: float) -> WheelsRecord:
+        return WheelsRecord(c.stamp_to_ns(msg.header.stamp), tuple(msg.velocity), tuple(msg.effort), wall)
+
+    @staticmethod
+    def _rec_vehicle_status(msg: DiagnosticArray, wall: float) -> StatusRecord:
+        return StatusRecord(c.stamp_to_ns(msg.header.stamp), c.status_dict(msg), wall)
+
+    def __getattr__(self, key: str) -> Any:
+        records = self.__dict__.get("records")
+        if records is not None and key in records:
+            return records[key]
+        raise AttributeError(key)
+
+    def clear(self) -> None:
+        for lst in self.records.values():
+            lst.clear()
+
+    # ---- spinning and waiting -----------------------------------------------------------------
+    def spin_once(self, timeout: float = 0.05) -> None:
+        self._executor.spin_once(timeout_sec=timeout)
+
+    def spin_for(self, seconds: float) -> None:
+        """Process callbacks for ``seconds`` of wall time (for draining, not for synchronising)."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.spin_once(min(0.05, left))
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        """Spin until ``predicate()`` is true (True) or ``timeout`` wall seconds pass (False)."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            left = end - time.monotonic()
+            if left <= 0:
+                return False
+            self.spin_once(min(0.05, left))
+        return True
+
+    def wait_for_publishers(self, keys: Iterable[str] | None = None, count: int = 1, timeout: float = 10.0) -> bool:
+        """Wait until each recorded topic in ``keys`` (default: all) has ``count`` matched publishers."""
+        subs = [self.subscriptions_by_key[k] for k in (keys or self.subscriptions_by_key)]
+        return self.spin_until(lambda: all(s.get_publisher_count() >= count for s in subs), timeout)
+
+    def wait_for_subscribers(self, publisher: Any, count: int = 1, timeout: float = 10.0) -> bool:
+        """Wait until ``publisher`` (made with ``self.create_publisher``) has ``count`` matched readers."""
+        return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
+
+    # ---- lifetime -----------------------------------------------------------------------------
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._executor.remove_node(self)
+        self._executor.shutdown()
+        self.destroy_node()
+        rclpy.try_shutdown(context=self._context)
+
+    def __enter__(self) -> GraphMonitor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

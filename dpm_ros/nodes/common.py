@@ -1,0 +1,694 @@
+"""Shared pieces of the dpm_ros nodes: topic names, QoS, message conversion, parameters, ``run_node``.
+
+Everything here follows the topic contract in ``msg_docs/`` (REP 103 frames, SI units, stamps in
+integer nanoseconds of sim time).  Conversion helpers are plain functions over message objects so
+they can be unit-tested without a running ROS graph.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Quaternion, TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+# ---- topic names (relative: they resolve under the node's namespace and can be remapped) ------
+TOPIC_CLOCK = "/clock"  # absolute: rclpy's TimeSource subscribes to exactly this name
+TOPIC_ODOM = "vehicle/odom"
+TOPIC_STEERING = "vehicle/steering_cmd"
+TOPIC_V_DES = "vehicle/v_des"
+TOPIC_PEDALS = "vehicle/pedal_cmd"
+TOPIC_ACTUATORS = "vehicle/actuators"
+TOPIC_GT_FRONT_WRENCH = "ground_truth/front_axle_wrench"
+TOPIC_GT_REAR_WRENCH = "ground_truth/rear_axle_wrench"
+TOPIC_GT_SLIP = "ground_truth/slip_angles"
+TOPIC_GT_WHEELS = "ground_truth/wheels"
+TOPIC_GT_STATUS = "ground_truth/vehicle_status"
+SERVICE_RESET = "~/reset"
+
+FRAME_MAP = "map"
+FRAME_BASE = "base_link"
+FRAME_FRONT_AXLE = "front_axle"
+FRAME_REAR_AXLE = "rear_axle"
+STATUS_NAME = "vehicle_simulator/ground_truth"
+STATUS_HARDWARE_ID = "dpm_ros/vehicle_simulator"
+
+JOINT_STEERING = "steering"
+JOINT_THROTTLE = "throttle"
+JOINT_BRAKE = "brake"
+JOINT_GEAR = "gear"
+WHEEL_JOINTS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
+
+# Pedal positions within this distance outside [0, 1] are clipped; farther out they are refused.
+PEDAL_CLIP_TOLERANCE = 0.01
+
+# ---- QoS ----------------------------------------------------------------------------------------
+#: Odometry, commands, actuators and ground truth: reliable, keep last 100, volatile.  The depth
+#: lets a recorder that falls behind for a few seconds of a fast lockstep run catch up losslessly.
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+COMMAND_QOS = STATE_QOS
+GROUND_TRUTH_QOS = STATE_QOS
+#: /clock publisher.  rclpy's TimeSource subscribes best-effort, depth 1 (rclcpp's ClockQoS too);
+#: a reliable writer matches both best-effort and reliable readers, a best-effort one only the former.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+class CommandError(ValueError):
+    """A command message that violates the contract (missing joint, NaN, out of range)."""
+
+
+class ParameterError(ValueError):
+    """A parameter value (or combination) the node refuses; the message is the reason."""
+
+
+class NodeConfigError(ValueError):
+    """A node cannot start with its configuration (unknown track, unreadable file...)."""
+
+
+# ---- time stamps --------------------------------------------------------------------------------
+def sec_to_ns(t: float) -> int:
+    """Seconds -> integer nanoseconds (rounded), the unit all stamp comparisons use."""
+    return int(round(t * 1e9))
+
+
+def ns_to_stamp(ns: int) -> TimeMsg:
+    """Integer nanoseconds (>= 0) -> ``builtin_interfaces/Time``."""
+    if ns < 0:
+        raise ValueError(f"stamps must be >= 0, got {ns} ns")
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return TimeMsg(sec=sec, nanosec=nanosec)
+
+
+def stamp_to_ns(stamp: TimeMsg) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def clock_msg(ns: int) -> Clock:
+    return Clock(clock=ns_to_stamp(ns))
+
+
+# ---- orientation --------------------------------------------------------------------------------
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    """Rotation about +z by ``yaw`` [rad] as a unit quaternion."""
+    half = 0.5 * yaw
+    return Quaternion(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+
+
+def quaternion_to_yaw(q: Quaternion) -> float:
+    """Yaw [rad, (-pi, pi]] of a quaternion (full formula, so tilted inputs give their heading)."""
+    siny = 2.0 * (q.w * q.z + q.x * q.y)
+    cosy = 1.0 - 2.0 * (q.y * q.y + q.z * q.z)
+    return math.atan2(siny, cosy)
+
+
+# ---- odometry -----------------------------------------------------------------------------------
+class OdomState(NamedTuple):
+    """The floats of one ``/vehicle/odom`` message."""
+
+    t_ns: int
+    x: float
+    y: float
+    yaw: float
+    vx: float
+    vy: float
+    r: float
+
+    @property
+    def t(self) -> float:
+        return self.t_ns * 1e-9
+
+
+def odometry_msg(obs: Any, ns: int, frame_id: str = FRAME_MAP, child_frame_id: str = FRAME_BASE) -> Odometry:
+    """Odometry of an observation: pose in ``map``, body twist (vx, vy, r) in ``base_link``."""
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = float(obs.x)
+    msg.pose.pose.position.y = float(obs.y)
+    msg.pose.pose.position.z = 0.0
+    msg.pose.pose.orientation = yaw_to_quaternion(float(obs.yaw))
+    msg.twist.twist.linear.x = float(obs.vx)
+    msg.twist.twist.linear.y = float(obs.vy)
+    msg.twist.twist.angular.z = float(obs.r)
+    return msg
+
+
+def state_from_odometry(msg: Odometry) -> OdomState:
+    """The floats the controllers use from an odometry message."""
+    p = msg.pose.pose
+    tw = msg.twist.twist
+    return OdomState(
+        t_ns=stamp_to_ns(msg.header.stamp),
+        x=float(p.position.x),
+        y=float(p.position.y),
+        yaw=quaternion_to_yaw(p.orientation),
+        vx=float(tw.linear.x),
+        vy=float(tw.linear.y),
+        r=float(tw.angular.z),
+    )
+
+
+# ---- commands -----------------------------------------------------------------------------------
+def _joint_state(ns: int, names: Sequence[str], positions: Sequence[float], frame_id: str = "") -> JointState:
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = [float(v) for v in positions]
+    return msg
+
+
+def _joint_positions(msg: JointState, names: Sequence[str]) -> list[float]:
+    """Positions of ``names`` looked up by name (order free); raises CommandError with a reason."""
+    got = list(msg.name)
+    pos = list(msg.position)
+    if len(pos) != len(got):
+        raise CommandError(f"{len(got)} joint names but {len(pos)} positions")
+    out = []
+    for n in names:
+        if n not in got:
+            raise CommandError(f"joint {n!r} missing (got {got})")
+        v = float(pos[got.index(n)])
+        if not math.isfinite(v):
+            raise CommandError(f"joint {n!r} position is {v}")
+        out.append(v)
+    return out
+
+
+def steering_cmd_msg(ns: int, steer: float) -> JointState:
+    """``/vehicle/steering_cmd``: road-wheel angle δ [rad, + left]."""
+    return _joint_state(ns, [JOINT_STEERING], [steer], FRAME_BASE)
+
+
+def steering_from_msg(msg: JointState) -> float:
+    """δ [rad] from a steering command; raises CommandError (missing joint, non-finite)."""
+    return _joint_positions(msg, [JOINT_STEERING])[0]
+
+
+def pedal_cmd_msg(ns: int, throttle: float, brake: float) -> JointState:
+    """``/vehicle/pedal_cmd``: throttle and brake pedal positions in [0, 1]."""
+    return _joint_state(ns, [JOINT_THROTTLE, JOINT_BRAKE], [throttle, brake])
+
+
+def pedals_from_msg(msg: JointState, tolerance: float = PEDAL_CLIP_TOLERANCE) -> tuple[float, float]:
+    """(throttle, brake) in [0, 1] from a pedal command.
+
+    Values up to ``tolerance`` outside [0, 1] are clipped (rounding in a controller); anything
+    farther out, NaN or a missing joint raises CommandError with the reason.
+    """
+    out = []
+    for name, v in zip((JOINT_THROTTLE, JOINT_BRAKE), _joint_positions(msg, [JOINT_THROTTLE, JOINT_BRAKE])):
+        if not -tolerance <= v <= 1.0 + tolerance:
+            raise CommandError(f"{name} {v} outside [0, 1]")
+        out.append(min(1.0, max(0.0, v)))
+    return out[0], out[1]
+
+
+def v_des_msg(ns: int, v_des: float) -> TwistStamped:
+    """``/vehicle/v_des``: desired speed [m/s] in twist.linear.x, frame base_link."""
+    msg = TwistStamped()
+    msg.header.stamp = ns_to_stamp(ns)
+    msg.header.frame_id = FRAME_BASE
+    msg.twist.linear.x = float(v_des)
+    return msg
+
+
+def v_des_from_msg(msg: TwistStamped) -> float:
+    """Desired speed [m/s]; raises CommandError when non-finite (negative is kept: the PI clamps it)."""
+    v = float(msg.twist.linear.x)
+    if not math.isfinite(v):
+        raise CommandError(f"v_des is {v}")
+    return v
+
+
+# ---- simulator outputs --------------------------------------------------------------------------
+def actuators_msg(obs: Any, ns: int) -> JointState:
+    """``/vehicle/actuators``: APPLIED steering [rad], throttle, brake [0, 1] and gear (number)."""
+    return _joint_state(
+        ns,
+        [JOINT_STEERING, JOINT_THROTTLE, JOINT_BRAKE, JOINT_GEAR],
+        [obs.steer, obs.throttle, obs.brake, float(obs.gear)],
+        FRAME_BASE,
+    )
+
+
+class Actuators(NamedTuple):
+    t_ns: int
+    steer: float
+    throttle: float
+    brake: float
+    gear: int
+
+
+def actuators_from_msg(msg: JointState) -> Actuators:
+    s, th, b, g = _joint_positions(msg, [JOINT_STEERING, JOINT_THROTTLE, JOINT_BRAKE, JOINT_GEAR])
+    return Actuators(stamp_to_ns(msg.header.stamp), s, th, b, int(round(g)))
+
+
+def _wrench(ns: int, frame: str, fx: float, fy: float, fz: float) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(ns)
+    msg.header.frame_id = frame
+    msg.wrench.force.x = float(fx)
+    msg.wrench.force.y = float(fy)
+    msg.wrench.force.z = float(fz)
+    return msg
+
+
+def _fmt(v: Any) -> str:
+    return repr(float(v))
+
+
+def status_values(obs: Any, track_name: str) -> list[tuple[str, str]]:
+    """Key/value pairs of ``/ground_truth/vehicle_status`` (numbers as ``repr(float)``)."""
+    vals: list[tuple[str, str]] = [
+        ("gear", _fmt(obs.gear)),
+        ("shifting", _fmt(bool(obs.shifting))),
+        ("engine_rpm", _fmt(obs.engine_rpm)),
+    ]
+    for key, arr in (("mu", obs.mu), ("slip_ratio", obs.slip_ratio), ("slip_angle", obs.slip_angle),
+                     ("fx", obs.fx), ("fy", obs.fy), ("fz", obs.fz)):
+        for wheel, v in zip(("fl", "fr", "rl", "rr"), arr):
+            vals.append((f"{key}_{wheel}", _fmt(v)))
+    vals += [("track", str(track_name)), ("ax", _fmt(obs.ax)), ("ay", _fmt(obs.ay))]
+    return vals
+
+
+def ground_truth_msgs(obs: Any, ns: int, track_name: str) -> dict[str, Any]:
+    """Topic -> message for every ground-truth topic (evaluation only; controllers never subscribe)."""
+    slip = Vector3Stamped()
+    slip.header.stamp = ns_to_stamp(ns)
+    slip.header.frame_id = FRAME_BASE
+    slip.vector.x = float(obs.alpha_front)
+    slip.vector.y = float(obs.alpha_rear)
+    slip.vector.z = float(obs.beta)
+
+    wheels = JointState()
+    wheels.header.stamp = ns_to_stamp(ns)
+    wheels.header.frame_id = FRAME_BASE
+    wheels.name = list(WHEEL_JOINTS)
+    wheels.velocity = [float(v) for v in obs.wheel_speed]
+    wheels.effort = [float(v) for v in obs.wheel_torque]
+
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK,
+        name=STATUS_NAME,
+        message="ground truth",
+        hardware_id=STATUS_HARDWARE_ID,
+        values=[KeyValue(key=k, value=v) for k, v in status_values(obs, track_name)],
+    )
+    arr = DiagnosticArray(status=[status])
+    arr.header.stamp = ns_to_stamp(ns)
+    return {
+        TOPIC_GT_FRONT_WRENCH: _wrench(ns, FRAME_FRONT_AXLE, obs.fx_front, obs.fy_front, obs.fz_front),
+        TOPIC_GT_REAR_WRENCH: _wrench(ns, FRAME_REAR_AXLE, obs.fx_rear, obs.fy_rear, obs.fz_rear),
+        TOPIC_GT_SLIP: slip,
+        TOPIC_GT_WHEELS: wheels,
+        TOPIC_GT_STATUS: arr,
+    }
+
+
+GROUND_TRUTH_TYPES: dict[str, type] = {
+    TOPIC_GT_FRONT_WRENCH: WrenchStamped,
+    TOPIC_GT_REAR_WRENCH: WrenchStamped,
+    TOPIC_GT_SLIP: Vector3Stamped,
+    TOPIC_GT_WHEELS: JointState,
+    TOPIC_GT_STATUS: DiagnosticArray,
+}
+
+
+def status_dict(msg: DiagnosticArray) -> dict[str, str]:
+    """Key -> value of the ground-truth DiagnosticStatus in a vehicle_status message."""
+    for st in msg.status:
+        if st.name == STATUS_NAME:
+            return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+# ---- parameters ---------------------------------------------------------------------------------
+FLOAT, INT, BOOL, STR, FLOAT_ARRAY, STR_ARRAY = "float", "int", "bool", "str", "float[]", "str[]"
+_KINDS = (FLOAT, INT, BOOL, STR, FLOAT_ARRAY, STR_ARRAY)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter: type, default, range and whether it may change at run time.
+
+    ``lo``/``hi`` bound numbers (and each element of a float array); ``lo_open``/``hi_open`` make a
+    bound exclusive.  ``allow_nan`` admits NaN as a "not set" value.  ``choices`` restricts strings
+    (and each element of a string array).  ``dynamic=False`` declares the parameter read-only, so a
+    change after start-up is refused with rclpy's reason.  Float parameters accept integers
+    (``rate_hz:=10``); the node always reads them as float.
+    """
+
+    name: str
+    default: Any
+    description: str
+    kind: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    allow_nan: bool = False
+    choices: tuple[str, ...] | None = None
+    allow_empty: bool = True
+    dynamic: bool = True
+    unit: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.kind:
+            object.__setattr__(self, "kind", _infer_kind(self.default))
+        if self.kind not in _KINDS:
+            raise ValueError(f"parameter {self.name}: unknown kind {self.kind!r}")
+        _, reason = self.check(self.default)
+        if reason:
+            raise ValueError(f"parameter {self.name}: default {self.default!r} invalid: {reason}")
+
+    # -- validation ----------------------------------------------------------------------------
+    def _check_number(self, v: float) -> str | None:
+        if math.isnan(v):
+            return None if self.allow_nan else "must be a number, got NaN"
+        if math.isinf(v):
+            return f"must be finite, got {v}"
+        if self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo)):
+            return f"must be {'>' if self.lo_open else '>='} {self.lo}, got {v}"
+        if self.hi is not None and (v > self.hi or (self.hi_open and v == self.hi)):
+            return f"must be {'<' if self.hi_open else '<='} {self.hi}, got {v}"
+        return None
+
+    def check(self, value: Any) -> tuple[Any, str | None]:
+        """(normalized value, None) or (None, reason)."""
+        k = self.kind
+        if k in (FLOAT, INT):
+            if not _is_number(value):
+                return None, f"expected a {'number' if k == FLOAT else 'integer'}, got {value!r}"
+            if k == INT and isinstance(value, float):
+                if not value.is_integer():
+                    return None, f"expected an integer, got {value!r}"
+            v = float(value) if k == FLOAT else int(value)
+            reason = self._check_number(float(v))
+            return (None, reason) if reason else (v, None)
+        if k == BOOL:
+            if not isinstance(value, bool):
+                return None, f"expected true or false, got {value!r}"
+            return value, None
+        if k == STR:
+            if not isinstance(value, str):
+                return None, f"expected a string, got {value!r}"
+            if self.choices is not None and value not in self.choices:
+                return None, f"must be one of {', '.join(self.choices)}; got {value!r}"
+            return value, None
+        # arrays
+        items = [] if value is None or isinstance(value, (bytes, bytearray)) and not value else value
+        if isinstance(items, (str, bytes, bytearray)) or not isinstance(items, Iterable):
+            return None, f"expected a list, got {value!r}"
+        items = list(items)
+        if not items and not self.allow_empty:
+            return None, "must not be empty"
+        out: list[Any] = []
+        for i, item in enumerate(items):
+            if k == FLOAT_ARRAY:
+                if not _is_number(item):
+                    return None, f"element {i}: expected a number, got {item!r}"
+                reason = self._check_number(float(item))
+                if reason:
+                    return None, f"element {i} {reason}"
+                out.append(float(item))
+            else:
+                if not isinstance(item, str):
+                    return None, f"element {i}: expected a string, got {item!r}"
+                if self.choices is not None and item not in self.choices:
+                    return None, f"element {i} must be one of {', '.join(self.choices)}; got {item!r}"
+                out.append(item)
+        return out, None
+
+    # -- declaration ---------------------------------------------------------------------------
+    def range_text(self) -> str:
+        parts = []
+        if self.lo is not None or self.hi is not None:
+            lo = "-inf" if self.lo is None else repr(self.lo)
+            hi = "inf" if self.hi is None else repr(self.hi)
+            parts.append(f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}")
+        if self.allow_nan:
+            parts.append("or NaN")
+        if self.choices is not None:
+            parts.append("one of: " + ", ".join(self.choices))
+        if not self.dynamic:
+            parts.append("read-only after start")
+        return "; ".join(parts)
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f" [{self.unit}]" if self.unit else "")
+        d = ParameterDescriptor(
+            name=self.name,
+            description=text,
+            additional_constraints=self.range_text(),
+            read_only=not self.dynamic,
+            dynamic_typing=self.kind in (FLOAT, INT, FLOAT_ARRAY, STR_ARRAY),
+        )
+        if self.kind == FLOAT and not self.allow_nan and self.lo is not None and self.hi is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi), step=0.0)]
+        if self.kind == INT and self.lo is not None and self.hi is not None:
+            d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=1)]
+        return d
+
+
+def _infer_kind(default: Any) -> str:
+    if isinstance(default, bool):
+        return BOOL
+    if isinstance(default, int):
+        return INT
+    if isinstance(default, float):
+        return FLOAT
+    if isinstance(default, str):
+        return STR
+    if isinstance(default, (list, tuple)):
+        if default and all(isinstance(v, str) for v in default):
+            return STR_ARRAY
+        return FLOAT_ARRAY
+    raise ValueError(f"cannot infer a parameter kind from {default!r}")
+
+
+@dataclass
+class NodeParams:
+    """Declares ``specs`` on ``node`` with descriptors and guards every change with a reason.
+
+    The validation callback is registered before the parameters are declared, so values from
+    ``--params-file`` and ``-p`` are validated exactly like run-time changes: a bad value makes the
+    declaration raise (the node refuses to start) and a bad ``set_parameters`` is refused with the
+    reason.  ``check_all(values) -> reason | None`` validates combinations (e.g. PI gains);
+    ``on_change(names)`` runs after a successful change.
+    """
+
+    node: Any
+    specs: Sequence[ParamSpec]
+    check_all: Callable[[dict[str, Any]], str | None] | None = None
+    on_change: Callable[[set[str]], None] | None = None
+    extra_check: Callable[[str, Any], str | None] | None = None
+    _by_name: dict[str, ParamSpec] = field(default_factory=dict, init=False)
+    _declared: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        self._by_name = {s.name: s for s in self.specs}
+        self.node.add_on_set_parameters_callback(self._on_set)
+        for spec in self.specs:
+            # empty arrays declare as BYTE_ARRAY; dynamic typing lets a later value be a double array
+            self.node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        self._declared = True
+        if self.check_all is not None:
+            reason = self.check_all(self.values())
+            if reason:
+                raise ParameterError(reason)
+        if self.on_change is not None:
+            self.node.add_post_set_parameters_callback(self._post_set)
+
+    def get(self, name: str) -> Any:
+        spec = self._by_name[name]
+        value, reason = spec.check(self.node.get_parameter(name).value)
+        if reason:  # cannot happen: every accepted value passed the same check
+            raise ParameterError(f"{name}: {reason}")
+        return value
+
+    def __getitem__(self, name: str) -> Any:
+        return self.get(name)
+
+    def values(self) -> dict[str, Any]:
+        return {name: self.get(name) for name in self._by_name}
+
+    def _on_set(self, params: list[Any]) -> SetParametersResult:
+        candidate: dict[str, Any] = {}
+        for p in params:
+            if self.extra_check is not None:
+                reason = self.extra_check(p.name, p.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+            spec = self._by_name.get(p.name)
+            if spec is None:
+                continue
+            value, reason = spec.check(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=f"{p.name}: {reason}")
+            candidate[p.name] = value
+        if self._declared and self.check_all is not None and candidate:
+            reason = self.check_all({**self.values(), **candidate})
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, params: list[Any]) -> None:
+        names = {p.name for p in params if p.name in self._by_name}
+        if names and self.on_change is not None:
+            self.on_change(names)
+
+
+# ---- process entry point ------------------------------------------------------------------------
+def wants_help(argv: Sequence[str]) -> bool:
+    """True when ``-h``/``--help`` appears before ``--ros-args`` (ROS arguments never use them)."""
+    for a in argv[1:]:
+        if a == "--ros-args":
+            return False
+        if a in ("-h", "--help"):
+            return True
+    return False
+
+
+SPIN_POLL_S = 0.2  # [s wall] longest time a node waits before it notices a stop request
+
+
+class _StopRequest:
+    """Python-level SIGINT/SIGTERM handler: records the signal, the spin loop then ends cleanly.
+
+    rclpy's own handlers shut the context down from a separate thread, which races with the executor
+    (seen here: a wait that never wakes, and a ``take_message`` failing mid-shutdown with a
+    traceback).  Handling the signal on the main thread and shutting down in order avoids both.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+
+    def install(self) -> None:
+        import signal
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._previous[sig] = signal.signal(sig, self)
+            except ValueError:  # not the main thread: leave signals to rclpy
+                return
+
+    def restore(self) -> None:
+        import signal
+
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+    @property
+    def installed(self) -> bool:
+        return bool(self._previous)
+
+
+def make_executor(context: Any = None) -> Any:
+    """rclpy's EventsExecutor where available (several times less overhead per callback, which is
+    what bounds a lockstep graph's speed), else the SingleThreadedExecutor.
+
+    ``DPM_ROS_EXECUTOR=single`` forces the classic executor.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    if os.environ.get("DPM_ROS_EXECUTOR", "events") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except ImportError:
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "") -> int:
+    """init -> construct -> spin -> destroy -> shutdown; returns the process exit status.
+
+    SIGINT/SIGTERM end the spin loop (within ``SPIN_POLL_S``), then the node is destroyed and
+    rclpy shut down: exit status 0, no traceback.  A node that sets ``self.finished`` (an rclpy
+    Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Refused
+    parameters and configuration errors are logged and give 2.
+    """
+    import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.logging import get_logger
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(usage.strip() or f"usage: {argv[0] if argv else 'node'} [--ros-args ...]")
+        return 0
+    name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
+    stop = _StopRequest()
+    stop.install()
+    rc = 0
+    node = None
+    try:
+        rclpy.init(args=argv, signal_handler_options=(SignalHandlerOptions.NO if stop.installed
+                                                      else SignalHandlerOptions.ALL))
+        try:
+            node = node_cls()
+        except (ParameterError, NodeConfigError, InvalidParameterValueException,
+                InvalidParameterTypeException) as err:
+            if stop.signum is None:
+                get_logger(name).error(f"cannot start: {err}")
+                rc = 2
+            return rc
+        executor = make_executor()
+        executor.add_node(node)
+        finished = getattr(node, "finished", None)
+        while stop.signum is None and rclpy.ok() and not (finished is not None and finished.done()):
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
+        if stop.signum is None and finished is not None and finished.done():
+            rc = int(getattr(node, "exit_code", 0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rc = 0
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - best effort during shutdown
+                pass
+        rclpy.try_shutdown()
+        stop.restore()
+    return rc

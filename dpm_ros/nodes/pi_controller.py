@@ -1,0 +1,210 @@
+"""pi_controller: the ROS shell of :class:`dpm_ros.control.pi.PISpeedController`.
+
+Consumes ``vehicle/v_des`` and ``vehicle/odom``, publishes ``vehicle/pedal_cmd`` stamped with the
+odometry it answers.  With ``trigger: v_des`` (default) it computes once per v_des message, paired
+with the odometry of the same stamp (whichever arrives first is buffered), so lockstep runs are
+deterministic; with ``trigger: odom`` it computes on every odometry with the latest fresh v_des
+(external simulators whose odometry comes faster than v_des).  dt is the difference of the stamps
+of consecutive computations (first one: 1/rate_hz).  Duplicate stamps are answered again with the
+cached command (the integrator never runs twice for a stamp); older stamps are ignored.
+
+When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometry stamps) it brakes
+(throttle 0, brake ``stale_brake``) on each odometry until v_des comes back.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import fields
+from typing import Any
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dpm_ros.control.pi import PIGains, PISpeedController
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import CommandError, NodeParams, OdomState, ParamSpec
+
+NODE_NAME = "pi_controller"
+BUFFER = 64  # stamps kept while waiting for the other half of a (v_des, odom) pair
+
+USAGE = """\
+usage: pi_controller [--ros-args --params-file config/pi_controller.yaml -p name:=value ...]
+
+PI speed loop: vehicle/v_des + vehicle/odom -> vehicle/pedal_cmd (throttle, brake).
+Parameters: the PIGains fields (kp, ki, kff, integral_limit, brake_ratio, throttle_max, brake_max,
+hold_speed, hold_vdes, hold_brake), rate_hz, v_des_timeout, stale_brake, trigger (v_des|odom).
+"""
+
+_GAIN_DOC = {
+    "kp": ("effort per m/s of speed error", "1/(m/s)"),
+    "ki": ("effort per m of integrated speed error", "1/m"),
+    "kff": ("feed-forward effort per m/s of v_des", "1/(m/s)"),
+    "integral_limit": ("bound on the integrated error", "m"),
+    "brake_ratio": ("brake pedal per unit of negative effort", ""),
+    "throttle_max": ("throttle limit", ""),
+    "brake_max": ("brake limit", ""),
+    "hold_speed": ("below this speed with v_des < hold_vdes the car is held with hold_brake", "m/s"),
+    "hold_vdes": ("v_des below this counts as 'stop'", "m/s"),
+    "hold_brake": ("brake pedal that holds the car at standstill", ""),
+}
+_DEFAULTS = PIGains()
+GAIN_NAMES = tuple(f.name for f in fields(PIGains))
+GAIN_SPECS = tuple(
+    ParamSpec(name, float(getattr(_DEFAULTS, name)), _GAIN_DOC.get(name, (name, ""))[0], lo=0.0,
+              hi=1.0 if name in ("throttle_max", "brake_max", "hold_brake") else None,
+              unit=_GAIN_DOC.get(name, ("", ""))[1])
+    for name in GAIN_NAMES
+)
+SPECS = (
+    *GAIN_SPECS,
+    ParamSpec("rate_hz", 10.0, "nominal control rate; dt of the first step is 1/rate_hz", lo=0.0, hi=1000.0,
+              lo_open=True, unit="Hz"),
+    ParamSpec("v_des_timeout", 0.5, "brake when no v_des arrived for this long (odometry stamps)", lo=0.0,
+              hi=3600.0, lo_open=True, unit="s (sim)"),
+    ParamSpec("stale_brake", 0.5, "brake pedal used while v_des is stale", lo=0.0, hi=1.0),
+    ParamSpec("trigger", "v_des", "v_des: compute per v_des paired with the same-stamp odometry; "
+              "odom: compute per odometry with the latest fresh v_des", choices=("v_des", "odom"),
+              dynamic=False),
+)
+
+
+def gains_from_values(values: dict[str, Any]) -> PIGains:
+    """PIGains from parameter values; raises ValueError with the reason."""
+    return PIGains(**{name: float(values[name]) for name in GAIN_NAMES})
+
+
+def check_values(values: dict[str, Any]) -> str | None:
+    """Cross-parameter check of the PI parameters: the gains must build a PIGains."""
+    try:
+        gains_from_values(values)
+    except ValueError as err:
+        return str(err)
+    if values["v_des_timeout"] <= 1.0 / values["rate_hz"]:
+        return (f"v_des_timeout {values['v_des_timeout']} s must exceed one control period "
+                f"(1/rate_hz = {1.0 / values['rate_hz']} s)")
+    return None
+
+
+class PIControllerNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = NodeParams(self, SPECS, check_all=check_values, on_change=self._on_change)
+        self.controller = PISpeedController(gains_from_values(self.params.values()))
+        self.trigger: str = self.params["trigger"]
+        self._refresh()
+        self._odom: OrderedDict[int, OdomState] = OrderedDict()
+        self._pending_vdes: OrderedDict[int, float] = OrderedDict()
+        self._last_answer_ns = -1
+        self._last_answer: JointState | None = None
+        self._prev_ns: int | None = None
+        self._first_odom_ns: int | None = None
+        self._latest_odom_ns: int | None = None
+        self._latest_vdes_ns: int | None = None
+        self._latest_vdes = 0.0
+        self.stale = False
+        self.pub = self.create_publisher(JointState, c.TOPIC_PEDALS, c.COMMAND_QOS)
+        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        self.create_subscription(TwistStamped, c.TOPIC_V_DES, self._on_v_des, c.COMMAND_QOS)
+        g = self.controller.gains
+        self.get_logger().info(f"PI kp={g.kp:g} ki={g.ki:g} kff={g.kff:g}; trigger {self.trigger}")
+
+    def _refresh(self) -> None:
+        p = self.params
+        self.rate_hz = p["rate_hz"]
+        self.timeout_ns = c.sec_to_ns(p["v_des_timeout"])
+        self.stale_brake = p["stale_brake"]
+
+    def _on_change(self, names: set[str]) -> None:
+        self._refresh()
+        if names & set(GAIN_NAMES):
+            self.controller.gains = gains_from_values(self.params.values())  # integrator kept
+
+    # ---- answers ------------------------------------------------------------------------------
+    def _answer(self, ns: int, throttle: float, brake: float) -> None:
+        msg = c.pedal_cmd_msg(ns, throttle, brake)
+        self.pub.publish(msg)
+        self._last_answer_ns = ns
+        self._last_answer = msg
+        for buf in (self._odom, self._pending_vdes):
+            for k in [k for k in buf if k <= ns]:
+                del buf[k]
+
+    def _repeat_or_ignore(self, ns: int) -> bool:
+        """True when ``ns`` was answered already (answer repeated) or is older (ignored)."""
+        if ns == self._last_answer_ns and self._last_answer is not None:
+            self.pub.publish(self._last_answer)
+            return True
+        return ns < self._last_answer_ns
+
+    def _compute(self, ns: int, v_des: float) -> None:
+        state = self._odom[ns]
+        dt = 1.0 / self.rate_hz if self._prev_ns is None else (ns - self._prev_ns) * 1e-9
+        throttle, brake = self.controller.update(v_des, state.vx, dt)
+        self._prev_ns = ns
+        self._answer(ns, throttle, brake)
+
+    @staticmethod
+    def _remember(buf: OrderedDict[int, Any], ns: int, value: Any) -> None:
+        buf[ns] = value
+        while len(buf) > BUFFER:
+            buf.popitem(last=False)
+
+    # ---- callbacks ----------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        state = c.state_from_odometry(msg)
+        ns = state.t_ns
+        if self._repeat_or_ignore(ns):
+            return
+        self._remember(self._odom, ns, state)
+        if self._first_odom_ns is None:
+            self._first_odom_ns = ns
+        self._latest_odom_ns = max(ns, self._latest_odom_ns or ns)
+        ref = self._latest_vdes_ns if self._latest_vdes_ns is not None else self._first_odom_ns
+        age = ns - ref
+        if age > self.timeout_ns:
+            if not self.stale:
+                self.stale = True
+                self.get_logger().warning(f"v_des stale for {age * 1e-9:.2f} s: braking to a stop")
+            self.controller.reset()
+            self._prev_ns = None
+            self._answer(ns, 0.0, self.stale_brake)
+            return
+        if self.trigger == "v_des":
+            if ns in self._pending_vdes:
+                self._compute(ns, self._pending_vdes.pop(ns))
+        elif self._latest_vdes_ns is not None:
+            self._compute(ns, self._latest_vdes)
+
+    def _on_v_des(self, msg: TwistStamped) -> None:
+        try:
+            v_des = c.v_des_from_msg(msg)
+        except CommandError as err:
+            self.get_logger().warning(f"rejected v_des: {err}", throttle_duration_sec=2.0)
+            return
+        ns = c.stamp_to_ns(msg.header.stamp)
+        if self._latest_vdes_ns is None or ns >= self._latest_vdes_ns:
+            self._latest_vdes_ns, self._latest_vdes = ns, v_des
+        if self.stale and (self._latest_odom_ns is None or self._latest_odom_ns - ns <= self.timeout_ns):
+            self.stale = False
+            self.get_logger().info("v_des back: resuming speed control")
+        if self.trigger != "v_des" or self._repeat_or_ignore(ns):
+            return
+        if ns in self._odom:
+            self._compute(ns, v_des)
+        else:
+            self._remember(self._pending_vdes, ns, v_des)
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(PIControllerNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,80 @@
+"""profile_driver: answers each odometry message with a scripted steering angle and desired speed.
+
+For odometry stamped t it publishes ``vehicle/steering_cmd`` and ``vehicle/v_des`` stamped t, with
+the values of :func:`dpm_ros.control.profile.load_profile` at t − t_start (t_start = the first
+odometry stamp).  After the profile ends the last values are held; with ``exit_when_done`` the node
+exits 0 once it has answered an odometry at or past the end.  Repeated stamps (the lockstep
+simulator's resends) are answered again with the same values.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.task import Future
+from geometry_msgs.msg import TwistStamped
+from sensor_msgs.msg import JointState
+
+from dpm_ros.control.profile import load_profile
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import BOOL, NodeConfigError, NodeParams, ParamSpec
+
+NODE_NAME = "profile_driver"
+
+USAGE = """\
+usage: profile_driver [--ros-args --params-file config/profile_driver.yaml -p name:=value ...]
+
+Answers vehicle/odom with vehicle/steering_cmd and vehicle/v_des from a scripted profile.
+Parameters: profile (name in config/profiles or YAML path), exit_when_done (bool).
+"""
+
+SPECS = (
+    ParamSpec("profile", "demo", "profile name (config/profiles/<name>.yaml) or YAML path", dynamic=False),
+    ParamSpec("exit_when_done", False, "exit 0 after answering the first odometry past the profile's end",
+              kind=BOOL),
+)
+
+
+class ProfileDriverNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = NodeParams(self, SPECS)
+        try:
+            self.profile = load_profile(self.params["profile"])
+        except ValueError as err:
+            raise NodeConfigError(str(err)) from None
+        self.t_start_ns: int | None = None
+        self.finished = Future()
+        self.exit_code = 0
+        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
+        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
+        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        self.get_logger().info(f"profile {self.profile.name!r}, {self.profile.duration:g} s")
+
+    def _on_odom(self, msg: Odometry) -> None:
+        if self.finished.done():
+            return
+        ns = c.stamp_to_ns(msg.header.stamp)
+        if self.t_start_ns is None:
+            self.t_start_ns = ns
+        tau = (ns - self.t_start_ns) * 1e-9
+        steer, v_des = self.profile(tau)
+        self.pub_steer.publish(c.steering_cmd_msg(ns, steer))
+        self.pub_vdes.publish(c.v_des_msg(ns, v_des))
+        if self.params["exit_when_done"] and tau >= self.profile.duration:
+            self.get_logger().info(f"profile done at t={tau:.3f} s")
+            self.finished.set_result(True)
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(ProfileDriverNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

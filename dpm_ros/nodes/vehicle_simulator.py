@@ -1,0 +1,426 @@
+"""vehicle_simulator: the ROS shell of :class:`dpm_ros.vehicle.VehicleSimulator` and the clock source.
+
+Publishes ``/clock`` then ``vehicle/odom``, ``vehicle/actuators`` and the ground truth once per
+control step (stamp = sim time t_k) and consumes ``vehicle/steering_cmd`` and ``vehicle/pedal_cmd``.
+
+Modes (``mode`` parameter):
+
+* ``realtime`` – a steady wall timer at ``rate_hz × speed_factor`` steps with the latest commands.
+* ``lockstep`` – after publishing odom(t_k) the simulator waits until every input in
+  ``lockstep_inputs`` has a message stamped ≥ t_k, then steps; results do not depend on CPU speed.
+  While waiting it republishes odom(t_k) every ``lockstep_resend`` wall seconds; after
+  ``lockstep_timeout`` wall seconds it steps with the held command (never at t_0: the first step
+  waits for the first commands).  See ``msg_docs/lockstep.md``.
+
+In both modes a command older than ``command_timeout`` sim seconds is replaced by failsafe braking
+(throttle 0, brake ``failsafe_brake``; steering is held).  The node never uses sim time itself.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import (
+    BOOL,
+    INT,
+    FLOAT_ARRAY,
+    STR_ARRAY,
+    CommandError,
+    NodeConfigError,
+    NodeParams,
+    ParamSpec,
+)
+
+NODE_NAME = "vehicle_simulator"
+LOCKSTEP_INPUTS = ("steering", "pedals")
+
+USAGE = """\
+usage: vehicle_simulator [--ros-args --params-file config/vehicle_simulator.yaml -p name:=value ...]
+
+Simulates the vehicle and publishes /clock, vehicle/odom, vehicle/actuators and ground_truth/*;
+subscribes vehicle/steering_cmd and vehicle/pedal_cmd; service ~/reset (std_srvs/Trigger).
+Parameters: mode (realtime|lockstep), rate_hz, speed_factor, substep, track, mu, corner_mu,
+start_x/start_y/start_yaw/start_v, vehicle_config, command_timeout, failsafe_brake,
+lockstep_timeout, lockstep_resend, lockstep_inputs, publish_ground_truth, publish_clock,
+max_duration.  See msg_docs/ for the topic contract.
+"""
+
+SPECS = (
+    ParamSpec("mode", "realtime", "realtime: wall-timer pacing; lockstep: step when the commands for "
+              "the current stamp have arrived", choices=("realtime", "lockstep"), dynamic=False),
+    ParamSpec("rate_hz", 10.0, "control / odometry rate", lo=0.0, hi=1000.0, lo_open=True, dynamic=False,
+              unit="Hz"),
+    ParamSpec("speed_factor", 1.0, "realtime mode: sim seconds per wall second", lo=0.0, hi=1000.0,
+              lo_open=True),
+    ParamSpec("substep", 0.001, "physics integration step", lo=0.0, hi=0.01, lo_open=True, dynamic=False,
+              unit="s"),
+    ParamSpec("track", "flat_ground", "track name (config/tracks) or YAML path; applied at start and ~/reset"),
+    ParamSpec("mu", math.nan, "road friction everywhere; NaN = the track's own", lo=0.0, hi=2.0,
+              lo_open=True, allow_nan=True),
+    ParamSpec("corner_mu", [], "one friction value per corner patch; empty (or all NaN) = the track's own",
+              kind=FLOAT_ARRAY, lo=0.0, hi=2.0, lo_open=True, allow_nan=True),
+    ParamSpec("start_x", math.nan, "start x in map; NaN = track start", allow_nan=True, unit="m"),
+    ParamSpec("start_y", math.nan, "start y in map; NaN = track start", allow_nan=True, unit="m"),
+    ParamSpec("start_yaw", math.nan, "start heading; NaN = track start", allow_nan=True, unit="rad"),
+    ParamSpec("start_v", 0.0, "start longitudinal speed", lo=0.0, hi=100.0, unit="m/s"),
+    ParamSpec("vehicle_config", "", "vehicle parameter YAML; '' = config/vehicle.yaml", dynamic=False),
+    ParamSpec("command_timeout", 0.5, "a pedal command older than this is replaced by failsafe braking",
+              lo=0.0, hi=3600.0, lo_open=True, unit="s (sim)"),
+    ParamSpec("failsafe_brake", 0.5, "brake pedal applied when pedal commands time out", lo=0.0, hi=1.0),
+    ParamSpec("lockstep_timeout", 1.0, "lockstep: wall time to wait for the current step's commands "
+              "before stepping with the held command", lo=0.0, hi=3600.0, lo_open=True, unit="s (wall)"),
+    ParamSpec("lockstep_resend", 0.1, "lockstep: republish the current odometry this often while waiting",
+              lo=0.0, hi=60.0, lo_open=True, unit="s (wall)"),
+    ParamSpec("lockstep_inputs", list(LOCKSTEP_INPUTS), "lockstep: inputs that must answer each stamp",
+              kind=STR_ARRAY, choices=LOCKSTEP_INPUTS),
+    ParamSpec("publish_ground_truth", True, "publish ground_truth/* (evaluation only)", kind=BOOL,
+              dynamic=False),
+    ParamSpec("publish_clock", True, "publish /clock (this node is the clock source)", kind=BOOL,
+              dynamic=False),
+    ParamSpec("wait_for_subscribers", 0, "lockstep: before the first step also wait until vehicle/odom has "
+              "this many subscribers (so recorders and monitors miss nothing)", kind=INT, lo=0, hi=1000,
+              dynamic=False),
+    ParamSpec("wait_for_all_outputs", False, "lockstep: with wait_for_subscribers, also wait until every "
+              "other output (actuators, ground truth) has a subscriber", kind=BOOL, dynamic=False),
+    ParamSpec("max_duration", 0.0, "stop and exit 0 after this much sim time; 0 = unlimited", lo=0.0,
+              unit="s (sim)"),
+)
+
+
+def _refuse_sim_time(name: str, value: Any) -> str | None:
+    if name == "use_sim_time" and value is True:
+        return "use_sim_time: the vehicle simulator is the clock source and cannot run on sim time"
+    return None
+
+
+class VehicleSimulatorNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        if self.get_parameter("use_sim_time").value:
+            self.get_logger().warning("use_sim_time ignored: the simulator is the clock source")
+            self.set_parameters([self._param_false("use_sim_time")])
+        self.params = NodeParams(self, SPECS, check_all=self._check_all, on_change=self._on_change,
+                                 extra_check=_refuse_sim_time)
+        p = self.params
+        self.mode: str = p["mode"]
+        self.rate_hz: float = p["rate_hz"]
+        self.dt_ns = c.sec_to_ns(1.0 / self.rate_hz)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.finished = Future()
+        self.exit_code = 0
+
+        from dpm_ros.vehicle import VehicleSimulator, load_vehicle_params
+
+        cfg = p["vehicle_config"] or None
+        try:
+            self.vehicle_params = load_vehicle_params(cfg)
+        except (ValueError, OSError) as err:
+            raise NodeConfigError(f"vehicle_config {cfg or '(default)'}: {err}") from None
+        try:
+            self.max_steer = float(self.vehicle_params["steering.max_angle"])
+        except (KeyError, TypeError, ValueError):
+            self.max_steer = math.inf
+        track = self._load_track()
+        try:
+            self.sim = VehicleSimulator(self.vehicle_params, track, control_dt=1.0 / self.rate_hz,
+                                        substep=p["substep"])
+            self.sim.reset(pose=self._start_pose(track), vx=p["start_v"])
+        except ValueError as err:
+            raise NodeConfigError(f"simulator: {err}") from None
+        self.track = track
+        self._offset_ns = 0
+
+        # publishers / subscriptions / service
+        self.pub_clock = self.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS) if p["publish_clock"] else None
+        self.pub_odom = self.create_publisher(c.Odometry, c.TOPIC_ODOM, c.STATE_QOS)
+        self.pub_act = self.create_publisher(JointState, c.TOPIC_ACTUATORS, c.STATE_QOS)
+        self.pub_gt: dict[str, Any] = {}
+        if p["publish_ground_truth"]:
+            self.pub_gt = {topic: self.create_publisher(t, topic, c.GROUND_TRUTH_QOS)
+                           for topic, t in c.GROUND_TRUTH_TYPES.items()}
+        self.subs = {
+            "steering": self.create_subscription(JointState, c.TOPIC_STEERING, self._on_steering, c.COMMAND_QOS),
+            "pedals": self.create_subscription(JointState, c.TOPIC_PEDALS, self._on_pedals, c.COMMAND_QOS),
+        }
+        self.create_service(Trigger, c.SERVICE_RESET, self._on_reset)
+
+        # held commands: value, stamp of the message, sim time it arrived
+        now = self.now_ns
+        self.steer = 0.0
+        self.throttle = 0.0
+        self.brake = p["failsafe_brake"]
+        self.cmd_stamp = {"steering": -1, "pedals": -1}
+        self.cmd_rx = {"steering": now, "pedals": now}
+        self.have_cmd = {"steering": False, "pedals": False}
+        self.stale = {"steering": False, "pedals": False}
+        self._refresh_settings()
+
+        # lockstep bookkeeping
+        self._started = self.mode == "realtime"
+        self._stepped = False  # lockstep: no timeout before the very first step
+        self._logged_wait = False
+        self._wait_since = time.monotonic()
+        self._last_send = time.monotonic()
+        self._timer = None
+        self._publish()
+        if self.mode == "realtime":
+            self._make_realtime_timer()
+            self.get_logger().info(
+                f"realtime at {self.rate_hz:g} Hz x {self.speed_factor:g}, track {self.track.name}")
+        else:
+            period = max(0.002, min(0.02, self.lockstep_resend / 2.0, self.lockstep_timeout / 4.0))
+            self._timer = self.create_timer(period, self._lockstep_poll, clock=self._steady)
+            self.get_logger().info(
+                f"lockstep at {self.rate_hz:g} Hz on {', '.join(self.lockstep_inputs) or '(no inputs)'}, "
+                f"track {self.track.name}")
+
+    # ---- parameters ---------------------------------------------------------------------------
+    @staticmethod
+    def _param_false(name: str) -> Any:
+        from rclpy.parameter import Parameter
+
+        return Parameter(name, Parameter.Type.BOOL, False)
+
+    @staticmethod
+    def _check_all(v: dict[str, Any]) -> str | None:
+        if v["substep"] > 1.0 / v["rate_hz"] + 1e-12:
+            return f"substep {v['substep']} s must not exceed the control period 1/rate_hz = {1.0 / v['rate_hz']} s"
+        return None
+
+    def _refresh_settings(self) -> None:
+        p = self.params
+        self.speed_factor = p["speed_factor"]
+        self.command_timeout_ns = c.sec_to_ns(p["command_timeout"])
+        self.failsafe_brake = p["failsafe_brake"]
+        self.lockstep_timeout = p["lockstep_timeout"]
+        self.lockstep_resend = p["lockstep_resend"]
+        self.lockstep_inputs = tuple(dict.fromkeys(p["lockstep_inputs"]))
+        self.wait_for_subscribers = int(p["wait_for_subscribers"])
+        self.wait_for_all_outputs = bool(p["wait_for_all_outputs"])
+        self.max_duration_ns = c.sec_to_ns(p["max_duration"])
+
+    def _on_change(self, names: set[str]) -> None:
+        old_factor = self.speed_factor
+        self._refresh_settings()
+        if self.mode == "realtime" and self.speed_factor != old_factor:
+            self._make_realtime_timer()
+
+    def _make_realtime_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self.create_timer(1.0 / (self.rate_hz * self.speed_factor), self._realtime_tick,
+                                        clock=self._steady)
+
+    def _load_track(self) -> Any:
+        from dpm_ros.track import load_track
+
+        p = self.params
+        mu = p["mu"]
+        corner = p["corner_mu"]
+        corner_mu = None if not corner or all(math.isnan(v) for v in corner) else corner
+        try:
+            return load_track(p["track"], mu=None if math.isnan(mu) else mu, corner_mu=corner_mu)
+        except ValueError as err:
+            raise NodeConfigError(str(err)) from None
+
+    def _start_pose(self, track: Any) -> tuple[float, float, float]:
+        p = self.params
+        given = (p["start_x"], p["start_y"], p["start_yaw"])
+        return tuple(float(d) if math.isnan(g) else float(g) for g, d in zip(given, track.start_pose))
+
+    # ---- time ---------------------------------------------------------------------------------
+    @property
+    def now_ns(self) -> int:
+        """Published sim time of the current state (monotonic across resets)."""
+        return self._offset_ns + c.sec_to_ns(self.sim.time)
+
+    # ---- commands -----------------------------------------------------------------------------
+    def _command_back(self, which: str) -> None:
+        self.cmd_rx[which] = self.now_ns
+        self.have_cmd[which] = True
+        if self.stale[which]:
+            self.stale[which] = False
+            self.get_logger().info(f"{'pedal' if which == 'pedals' else which} commands back")
+
+    def _on_steering(self, msg: JointState) -> None:
+        try:
+            steer = c.steering_from_msg(msg)
+        except CommandError as err:
+            self.get_logger().warning(f"rejected steering_cmd: {err}", throttle_duration_sec=2.0)
+            return
+        self.steer = max(-self.max_steer, min(self.max_steer, steer))
+        self.cmd_stamp["steering"] = c.stamp_to_ns(msg.header.stamp)
+        self._command_back("steering")
+        self._lockstep_try()
+
+    def _on_pedals(self, msg: JointState) -> None:
+        try:
+            self.throttle, self.brake = c.pedals_from_msg(msg)
+        except CommandError as err:
+            self.get_logger().warning(f"rejected pedal_cmd: {err}", throttle_duration_sec=2.0)
+            return
+        self.cmd_stamp["pedals"] = c.stamp_to_ns(msg.header.stamp)
+        self._command_back("pedals")
+        self._lockstep_try()
+
+    def _applied_command(self) -> tuple[float, float, float]:
+        """(steer, throttle, brake) for the next step, after the command timeout."""
+        now = self.now_ns
+        throttle, brake = self.throttle, self.brake
+        for which in ("steering", "pedals"):
+            age = now - self.cmd_rx[which]
+            if age > self.command_timeout_ns:
+                if not self.stale[which]:
+                    self.stale[which] = True
+                    what = "no" if not self.have_cmd[which] else "stale"
+                    label = "pedal" if which == "pedals" else which
+                    action = ("failsafe braking (throttle 0, brake "
+                              f"{self.failsafe_brake:g})" if which == "pedals" else "holding the last angle")
+                    self.get_logger().warning(
+                        f"{what} {label} commands for {age * 1e-9:.2f} s (sim, command_timeout "
+                        f"{self.command_timeout_ns * 1e-9:g} s): {action}")
+                if which == "pedals":
+                    throttle, brake = 0.0, self.failsafe_brake
+        return self.steer, throttle, brake
+
+    # ---- stepping -----------------------------------------------------------------------------
+    def _publish(self) -> None:
+        ns = self.now_ns
+        obs = self.sim.observation
+        if self.pub_clock is not None:
+            self.pub_clock.publish(c.clock_msg(ns))
+        self.pub_odom.publish(c.odometry_msg(obs, ns))
+        self.pub_act.publish(c.actuators_msg(obs, ns))
+        if self.pub_gt:
+            for topic, msg in c.ground_truth_msgs(obs, ns, self.track.name).items():
+                self.pub_gt[topic].publish(msg)
+        self._last_send = time.monotonic()
+
+    def _step(self) -> None:
+        if self.finished.done():
+            return
+        steer, throttle, brake = self._applied_command()
+        if not self._stepped:
+            self._first_step_wall, self._first_step_sim = time.monotonic(), self.now_ns * 1e-9
+        try:
+            self.sim.step(steer, throttle, brake)
+        except Exception as err:  # noqa: BLE001 - report and stop instead of a traceback loop
+            self.get_logger().error(f"simulator step failed at t={self.now_ns * 1e-9:.3f} s: {err}")
+            self.exit_code = 1
+            self.finished.set_result(True)
+            return
+        self._stepped = True
+        self._publish()
+        self._wait_since = time.monotonic()
+        if self.max_duration_ns > 0 and self.now_ns >= self.max_duration_ns:
+            ran = self.now_ns * 1e-9 - self._first_step_sim
+            wall = time.monotonic() - self._first_step_wall
+            self.get_logger().info(f"max_duration {self.max_duration_ns * 1e-9:g} s reached: {ran:.1f} s simulated "
+                                   f"in {wall:.2f} s wall ({ran / max(wall, 1e-9):.1f} x real time); stopping")
+            self.pub_odom.wait_for_all_acked(Duration(seconds=1.0))  # let the last odometry arrive
+            self.finished.set_result(True)
+
+    def _realtime_tick(self) -> None:
+        self._step()
+
+    def _lockstep_ready(self) -> bool:
+        now = self.now_ns
+        return all(self.cmd_stamp[i] >= now for i in self.lockstep_inputs)
+
+    def _lockstep_try(self) -> None:
+        if self.mode == "lockstep" and self._started and self._lockstep_ready():
+            self._step()
+
+    def _missing_subscribers(self) -> list[str]:
+        """Outputs still short of subscribers for ``wait_for_subscribers`` (lockstep start gate)."""
+        n = self.wait_for_subscribers
+        if n <= 0:
+            return []
+        out = [] if self.pub_odom.get_subscription_count() >= n else [f"{n} subscribers of odometry"]
+        others = [self.pub_act, *self.pub_gt.values()]
+        if self.wait_for_all_outputs and any(pub.get_subscription_count() < 1 for pub in others):
+            out.append("subscribers of every output")
+        return out
+
+    def _lockstep_poll(self) -> None:
+        if self.finished.done():
+            return
+        wall = time.monotonic()
+        if not self._started:
+            missing = [i for i in self.lockstep_inputs if self.subs[i].get_publisher_count() == 0]
+            missing += self._missing_subscribers()
+            if missing:
+                if not self._logged_wait:
+                    self._logged_wait = True
+                    self.get_logger().info(f"lockstep: waiting for publishers on {', '.join(missing)}")
+            else:
+                self._started = True
+                self._wait_since = wall
+                self.get_logger().info("lockstep: all inputs matched; running")
+                if self.wait_for_subscribers:
+                    self._publish()  # t_0 again, now that every subscriber is matched
+                self._lockstep_try()
+                if self.finished.done():
+                    return
+        elif self._lockstep_ready():
+            self._step()
+            return
+        elif self._stepped and wall - self._wait_since > self.lockstep_timeout:
+            late = [i for i in self.lockstep_inputs if self.cmd_stamp[i] < self.now_ns]
+            self.get_logger().warning(
+                f"lockstep: no {', '.join(late)} command for t={self.now_ns * 1e-9:.3f} s after "
+                f"{self.lockstep_timeout:g} s (wall); stepping with the held command",
+                throttle_duration_sec=5.0)
+            self._step()
+            return
+        elif not self._stepped and wall - self._wait_since > 5.0:
+            self.get_logger().warning("lockstep: waiting for the first commands",
+                                      throttle_duration_sec=5.0)
+        if wall - self._last_send >= self.lockstep_resend:
+            self.pub_odom.publish(c.odometry_msg(self.sim.observation, self.now_ns))
+            self._last_send = wall
+
+    # ---- reset --------------------------------------------------------------------------------
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        try:
+            track = self._load_track()
+            pose = self._start_pose(track)
+            next_ns = self.now_ns + self.dt_ns
+            self.sim.set_track(track)
+            self.sim.reset(pose=pose, vx=self.params["start_v"])
+        except (NodeConfigError, ValueError) as err:
+            response.success = False
+            response.message = f"reset refused: {err}"
+            self.get_logger().warning(response.message)
+            return response
+        self.track = track
+        self._offset_ns = next_ns - c.sec_to_ns(self.sim.time)
+        self._publish()
+        self._wait_since = time.monotonic()
+        response.success = True
+        response.message = (f"reset on {track.name} at pose ({pose[0]:.3f}, {pose[1]:.3f}, {pose[2]:.3f}); "
+                            f"sim time continues at {self.now_ns * 1e-9:.3f} s")
+        self.get_logger().info(response.message)
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(VehicleSimulatorNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
