@@ -1,0 +1,50 @@
+"""The dpm-ros umbrella command: help, an in-process run, clear one-line errors, a benchmark smoke run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dpm_ros.cli.main import main
+
+
+def test_help_lists_subcommands(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    for sub in ("sim", "demo", "bench"):
+        assert sub in out
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+
+
+def test_sim_writes_log_and_plot(tmp_path, capsys):
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    rc = main(["sim", "--track", "circle", "--mu", "0.6", "--duration", "12", "--csv", str(csv), "--plot", str(png)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "distance_m" in out and "speed_rmse_mps" in out
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("t,x,y") and len(lines) == 121
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["sim", "--track", "no_such_track"], "unknown track"),
+    (["sim", "--profile", "/nonexistent/profile.yaml"], "cannot read profile"),
+    (["sim", "--track", "six_corner", "--corner-mu", "0.5,0.5"], "corner"),
+])
+def test_bad_input_gives_one_line_error(argv, match, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert match in err.lower()
+
+
+def test_bench_sim_in_process_smoke(tmp_path, capsys):
+    """Runs the benchmark briefly (no timing asserted: this machine is shared) and checks its JSON."""
+    out = tmp_path / "bench.json"
+    assert main(["bench", "sim", "--seconds", "3", "--skip-graph", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["in_process_rt_factor"] > 0
