@@ -49,18 +49,15 @@ def bench_graph(seconds: float) -> float:
     Measured between the first and the last odometry stamp seen by an odometry-only monitor, so
     process start-up and discovery are excluded and the monitor adds almost no load.
     """
-    import os
     import tempfile
 
-    from dpm_ros.graph.env import isolated_ros_env
+    from dpm_ros.graph.env import environment, isolated_ros_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
     from dpm_ros.paths import config_file
 
     env = isolated_ros_env()
-    old = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)
-    try:
+    with environment(env):
         with GraphMonitor(topics=("odom",)) as mon, \
                 NodeGraph(env=env, log_dir=tempfile.mkdtemp(prefix="dpm_ros_bench_")) as graph:
             graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
@@ -79,12 +76,6 @@ def bench_graph(seconds: float) -> float:
             moving = [r for r in odom if r.t_ns > first.t_ns]
             start = min(moving, key=lambda r: r.wall)  # wall clock of the first stepped state
             return (last.t_ns - start.t_ns) * 1e-9 / max(last.wall - start.wall, 1e-9)
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def run_sim(args: argparse.Namespace) -> int:

@@ -61,7 +61,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     """Start the graph, drive ``cfg.duration`` simulated seconds, stop it, return the joined log."""
     import tempfile
 
-    from dpm_ros.graph.env import isolated_ros_env
+    from dpm_ros.graph.env import environment, isolated_ros_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
 
@@ -79,11 +79,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
         **({"corner_mu": [float(v) for v in cfg.corner_mu]} if cfg.corner_mu else {}),
         **cfg.sim_params,
     }
-    import os
-
-    old = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)  # the monitor lives in this process and must join the same domain
-    try:
+    with environment(env):  # the monitor lives in this process and must join the same domain
         with GraphMonitor() as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
             graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
             graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")],
@@ -106,15 +102,11 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
                                       f"node logs in {log_dir}")
             rcs = graph.stop_all()
             log = join_records(mon, limit=n_steps)
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     bad = {k: v for k, v in rcs.items() if v != 0}
     if bad:
         raise GraphDriveError(f"nodes exited with errors {bad}; logs in {log_dir}")
+    if len(log) < n_steps:
+        raise GraphDriveError(f"recorded {len(log)} of {n_steps} steps completely; logs in {log_dir}")
     return GraphDriveResult(log=log, wall_s=wall, returncodes=rcs)
 
 

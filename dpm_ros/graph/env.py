@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 
 #: Domain ids tried by :func:`pick_domain_id` (Fast DDS port arithmetic allows at most 232).
 DOMAIN_RANGE = (100, 232)
@@ -85,3 +86,17 @@ def apply_isolated_env() -> dict[str, str]:
     for key in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
         os.environ.pop(key, None)
     return dict(os.environ)
+
+
+@contextlib.contextmanager
+def environment(env: Mapping[str, str]) -> Iterator[dict[str, str]]:
+    """Run this process with exactly ``env`` inside the block (for in-process rclpy contexts such as
+    :class:`~dpm_ros.graph.monitor.GraphMonitor` that must join a graph's isolated domain)."""
+    saved = dict(os.environ)
+    os.environ.clear()
+    os.environ.update(env)
+    try:
+        yield dict(env)
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)

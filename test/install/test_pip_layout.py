@@ -25,6 +25,8 @@ def pip_prefix(tmp_path_factory, install_tools) -> Path:
     prefix = work / "prefix"
     cmd = [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index",
            "--disable-pip-version-check", "--no-warn-script-location", "--quiet",
+           # never uninstall the development install of dpm_ros from the running environment
+           "--ignore-installed",
            "--prefix", str(prefix), str(src)]
     done = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{' '.join(cmd)} failed:\n{done.stdout}\n{done.stderr}"
