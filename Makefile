@@ -4,7 +4,8 @@
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
-STAMP := $(VENV)/.installed
+# The console script doubles as the install stamp: if it is missing, installing runs again.
+STAMP := $(VENV)/bin/dpm-ros
 # DDS stays on this machine; each invocation gets its own domain unless one is given.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= $(shell echo $$(( ($$$$ % 100) + 100 )))
