@@ -25,7 +25,10 @@ def plot_drive(log: DriveLog, track, path: str | Path, title: str = "") -> Path:
     except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
         pass
     ax.plot(log.column("x"), log.column("y"), "r-", lw=1.2, label="vehicle")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_autoscale_on(True)  # the track plot may have fixed limits; the vehicle path decides here
+    ax.relim()
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(loc="best")
