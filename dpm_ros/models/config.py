@@ -1,0 +1,90 @@
+"""Model configuration: sizes, time step, and the vehicle constants the DPM's physics layers use."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+STATE_NAMES = ("vx", "vy", "r")
+ACTION_NAMES = ("delta", "v_des")
+FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
+
+
+@dataclass(frozen=True)
+class VehicleConstants:
+    """m, Iz, lf, lr (and g) — the only vehicle knowledge the DPM gets (from the vehicle YAML)."""
+
+    mass: float
+    yaw_inertia: float
+    lf: float
+    lr: float
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for k, v in asdict(self).items():
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
+
+    @property
+    def fz_front(self) -> float:
+        """Static front-axle load [N]."""
+        return self.mass * self.gravity * self.lr / (self.lf + self.lr)
+
+    @property
+    def fz_rear(self) -> float:
+        return self.mass * self.gravity * self.lf / (self.lf + self.lr)
+
+    @classmethod
+    def from_vehicle_params(cls, params: Any) -> VehicleConstants:
+        return cls(mass=params.mass, yaw_inertia=params.yaw_inertia, lf=params.lf, lr=params.lr,
+                   gravity=float(params["chassis.gravity"]))
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Everything needed to rebuild a model from a file.
+
+    ``hidden`` are the widths of the three hidden layers (the paper's four fully connected layers
+    are three hidden + the output layer).  ``physics_guard`` bounds the DPM's Pacejka coefficients
+    to physical ranges; off, they are unbounded affine maps of the last layer.
+    """
+
+    kind: str                                  # "ffnn" | "dpm"
+    vehicle: VehicleConstants
+    history: int = 4
+    hidden: tuple[int, ...] = (64, 64, 64)
+    dt: float = 0.1
+    physics_guard: bool = True
+    low_speed: float = 1.0                     # [m/s] vx floor in the slip-angle formula
+    c_alpha_threshold: float = 60000.0         # [N/rad] C_α,th of the risk metric (paper eq. 10)
+    stiffness_slip_min: float = 0.005          # [rad] below |α| the analytic stiffness B·C·D·Fz is used
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("ffnn", "dpm"):
+            raise ValueError(f"model kind must be 'ffnn' or 'dpm', got {self.kind!r}")
+        if not (isinstance(self.history, int) and self.history >= 1):
+            raise ValueError(f"history must be a positive integer, got {self.history!r}")
+        if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
+            raise ValueError(f"hidden widths must be positive integers, got {self.hidden!r}")
+        for k in ("dt", "low_speed", "c_alpha_threshold", "stiffness_slip_min"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{k} must be > 0, got {v!r}")
+
+    @property
+    def input_size(self) -> int:
+        return self.history * FEATURES_PER_STEP
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
+        d = dict(d)
+        d["vehicle"] = VehicleConstants(**d["vehicle"])
+        d["hidden"] = tuple(int(w) for w in d["hidden"])
+        return cls(**d)

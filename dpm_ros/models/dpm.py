@@ -1,0 +1,100 @@
+"""DPM: the Deep Pacejka Model — the FF-NN trunk whose last layer is read as tire parameters.
+
+z4 = [Fx, Bf, Cf, Df, Ef, Br, Cr, Dr, Er] (paper eq. 9) → Pacejka layer (eq. 2, slip angles of
+eq. 1, static axle loads) → bicycle-model layer (eq. 8) → x_{t+1} − x_t = ẋ·Δt.  With the physics
+guard on, each coefficient is a sigmoid into a physical range; off, an unbounded affine map around
+the same centre.  :meth:`forward_latent` also returns the latent forces and the risk metric.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+from dpm_ros.models.config import STATE_NAMES, ModelConfig
+from dpm_ros.models.physics import bicycle, delta_c_alpha, pacejka, slip_angles
+from dpm_ros.models.trunk import Normalizer, Trunk
+
+COEFFICIENTS = ("Fx", "Bf", "Cf", "Df", "Ef", "Br", "Cr", "Dr", "Er")
+# Physical ranges (guard on) and the centre/scale of the unbounded map (guard off).
+# Fx is in units of m·g.
+RANGES = {"Fx": (-1.5, 1.5), "B": (1.0, 40.0), "C": (0.5, 2.5), "D": (0.02, 1.6), "E": (-4.0, 1.0)}
+CENTRE = {"Fx": (0.0, 0.3), "B": (10.0, 4.0), "C": (1.3, 0.3), "D": (0.8, 0.3), "E": (-0.5, 0.5)}
+
+
+class Latent(NamedTuple):
+    """Latent read-out of one DPM forward pass; every field is (N,) except ``coefficients`` (N, 9)."""
+
+    fy_front: torch.Tensor       # [N] front axle lateral force (wheel frame, +y left)
+    fy_rear: torch.Tensor        # [N]
+    fx: torch.Tensor             # [N] longitudinal force predicted by the network
+    alpha_front: torch.Tensor    # [rad] (sign: see dpm_ros.models.physics)
+    alpha_rear: torch.Tensor
+    c_alpha_rear: torch.Tensor   # [N/rad] rear cornering-stiffness estimate Fy,r / α_r
+    delta_c_alpha: torch.Tensor  # [N/rad] ΔCα (paper eq. 10)
+    coefficients: torch.Tensor
+
+
+class DeepPacejkaModel(nn.Module):
+    """Same input/output contract as :class:`~dpm_ros.models.ffnn.FeedForwardModel`."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        if config.kind != "dpm":
+            raise ValueError("DeepPacejkaModel needs a config of kind 'dpm'")
+        self.config = config
+        self.input_norm = Normalizer(config.input_size)
+        self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
+        self.trunk = Trunk(config.input_size, config.hidden, len(COEFFICIENTS))
+
+    def coefficients(self, z: torch.Tensor) -> torch.Tensor:
+        """Map the last layer z4 (N, 9) to [Fx [N], Bf, Cf, Df, Ef, Br, Cr, Dr, Er]."""
+        cols = []
+        for i, name in enumerate(COEFFICIENTS):
+            key = name if name == "Fx" else name[0]
+            if self.config.physics_guard:
+                lo, hi = RANGES[key]
+                v = lo + (hi - lo) * torch.sigmoid(z[:, i] + _logit_centre(key))
+            else:
+                c, s = CENTRE[key]
+                v = c + s * z[:, i]
+            cols.append(v)
+        out = torch.stack(cols, dim=-1)
+        scale = torch.ones(len(COEFFICIENTS), dtype=out.dtype, device=out.device)
+        scale[0] = self.config.vehicle.mass * self.config.vehicle.gravity
+        return out * scale
+
+    def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
+        """Residual (N, 3) and latent read-out from coefficients (N, 9) and the history."""
+        cfg, veh = self.config, self.config.vehicle
+        x = history[:, 0]
+        vx, vy, r, delta = x[:, 0], x[:, 1], x[:, 2], x[:, 3]
+        a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+        fx, bf, cf, df, ef, br, cr, dr, er = coeffs.unbind(dim=-1)
+        fy_f = pacejka(a_f, bf, cf, df, ef, veh.fz_front)
+        fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
+        xdot = bicycle(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
+        small = a_r.abs() < cfg.stiffness_slip_min
+        safe_a = torch.where(small, torch.ones_like(a_r), a_r)
+        c_alpha = torch.where(small, veh.fz_rear * br * cr * dr, fy_r / safe_a)
+        latent = Latent(fy_f, fy_r, fx, a_f, a_r, c_alpha, delta_c_alpha(c_alpha, cfg.c_alpha_threshold), coeffs)
+        return xdot * cfg.dt, latent
+
+    def forward_latent(self, history: torch.Tensor) -> tuple[torch.Tensor, Latent]:
+        z = self.trunk(self.input_norm(history.reshape(history.shape[0], -1)))
+        return self.physics(history, self.coefficients(z))
+
+    def forward(self, history: torch.Tensor) -> torch.Tensor:
+        return self.forward_latent(history)[0]
+
+
+def _logit_centre(key: str) -> float:
+    """Offset so that z = 0 maps to the same centre with the guard on as off."""
+    import math
+
+    lo, hi = RANGES[key]
+    c = CENTRE[key][0]
+    p = min(max((c - lo) / (hi - lo), 1e-6), 1 - 1e-6)
+    return math.log(p / (1 - p))

@@ -1,0 +1,45 @@
+"""The DPM's differentiable physics layers: slip angles, the Pacejka layer, the bicycle-model layer.
+
+Sign convention.  The paper's eq. (1) gives α_f = atan((vy + lf·r)/vx) − δ; a tire produces force
+*against* that slip.  We use the opposite sign, α_f = δ − atan((vy + lf·r)/vx) and
+α_r = −atan((vy − lr·r)/vx) (ISO/REP 103: positive α gives a force toward +y), so eq. (2) with
+B, C, D > 0 yields forces in base_link's +y and the cornering stiffness Fy/α is positive, as eq. (10)
+assumes.  Everything else is eq. (2) and eq. (8) as written.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def slip_angles(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, delta: torch.Tensor, lf: float,
+                lr: float, low_speed: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Front and rear slip angles [rad]; vx is floored at ``low_speed`` so v → 0 stays finite."""
+    vx_safe = torch.clamp(vx, min=low_speed)
+    alpha_f = delta - torch.atan((vy + lf * r) / vx_safe)
+    alpha_r = -torch.atan((vy - lr * r) / vx_safe)
+    return alpha_f, alpha_r
+
+
+def pacejka(alpha: torch.Tensor, b: torch.Tensor, c: torch.Tensor, d: torch.Tensor, e: torch.Tensor,
+            fz: float) -> torch.Tensor:
+    """Paper eq. (2): Fy = Fz·D·sin(C·atan(B·α − E·(B·α − atan(B·α))))."""
+    ba = b * alpha
+    return fz * d * torch.sin(c * torch.atan(ba - e * (ba - torch.atan(ba))))
+
+
+def bicycle(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, delta: torch.Tensor, fx: torch.Tensor,
+            fy_f: torch.Tensor, fy_r: torch.Tensor, mass: float, yaw_inertia: float, lf: float,
+            lr: float) -> torch.Tensor:
+    """Paper eq. (8): ẋ = (v̇x, v̇y, ṙ) of the dynamic bicycle model, stacked on the last axis."""
+    cos_d = torch.cos(delta)
+    sin_d = torch.sin(delta)
+    dvx = (fx - fy_f * sin_d + mass * vy * r) / mass
+    dvy = (fy_r + fy_f * cos_d - mass * vx * r) / mass
+    dr = (fy_f * cos_d * lf - fy_r * lr) / yaw_inertia
+    return torch.stack((dvx, dvy, dr), dim=-1)
+
+
+def delta_c_alpha(c_alpha: torch.Tensor, threshold: float) -> torch.Tensor:
+    """Paper eq. (10): ΔCα = max(0, Cα,th − Cα), the drop of rear cornering stiffness."""
+    return torch.clamp(threshold - c_alpha, min=0.0)

@@ -1,0 +1,161 @@
+"""FF-NN and DPM: physics layers against hand values, gradients, batching, safety, save/load."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+import torch
+
+from dpm_ros.models import (DeepPacejkaModel, ModelConfig, ModelFileError, VehicleConstants, build_model,
+                            load_model, save_model)
+from dpm_ros.models.dpm import COEFFICIENTS
+from dpm_ros.models.physics import bicycle, delta_c_alpha, pacejka, slip_angles
+from dpm_ros.vehicle import load_vehicle_params
+
+VEH = VehicleConstants(mass=2000.0, yaw_inertia=4000.0, lf=1.2, lr=1.6)
+
+
+def history(n=8, seed=0, vx=8.0):
+    g = torch.Generator().manual_seed(seed)
+    h = torch.randn(n, 4, 5, generator=g, dtype=torch.float64) * torch.tensor([1.0, 0.3, 0.2, 0.1, 1.0],
+                                                                              dtype=torch.float64)
+    h[:, :, 0] += vx
+    h[:, :, 4] += vx
+    return h
+
+
+def test_pacejka_layer_hand_values():
+    # B=10, C=1.3, D=0.9, E=0.5, alpha=0.05, Fz=5000:
+    # Bα = 0.5; atan(0.5) = 0.463648; inner = 0.5 − 0.5·(0.5 − 0.463648) = 0.481824
+    # atan(inner) = 0.449001; sin(1.3·0.449001) = 0.551116; Fy = 5000·0.9·0.551116 = 2480.02 N
+    fy = pacejka(torch.tensor(0.05), torch.tensor(10.0), torch.tensor(1.3), torch.tensor(0.9),
+                 torch.tensor(0.5), 5000.0)
+    ba = 0.5
+    expected = 5000 * 0.9 * math.sin(1.3 * math.atan(ba - 0.5 * (ba - math.atan(ba))))
+    assert float(fy) == pytest.approx(expected, rel=1e-6)
+    assert float(fy) == pytest.approx(2480.02, abs=0.01)
+
+
+def test_slip_angle_and_bicycle_hand_values():
+    vx, vy, r, d = (torch.tensor(v, dtype=torch.float64) for v in (10.0, 0.5, 0.2, 0.1))
+    a_f, a_r = slip_angles(vx, vy, r, d, 1.2, 1.6, 1.0)
+    assert float(a_f) == pytest.approx(0.1 - math.atan((0.5 + 1.2 * 0.2) / 10.0))
+    assert float(a_r) == pytest.approx(-math.atan((0.5 - 1.6 * 0.2) / 10.0))
+    fx, fyf, fyr = (torch.tensor(v, dtype=torch.float64) for v in (500.0, 3000.0, 2500.0))
+    xd = bicycle(vx, vy, r, d, fx, fyf, fyr, 2000.0, 4000.0, 1.2, 1.6)
+    assert float(xd[0]) == pytest.approx((500 - 3000 * math.sin(0.1) + 2000 * 0.5 * 0.2) / 2000)
+    assert float(xd[1]) == pytest.approx((2500 + 3000 * math.cos(0.1) - 2000 * 10 * 0.2) / 2000)
+    assert float(xd[2]) == pytest.approx((3000 * math.cos(0.1) * 1.2 - 2500 * 1.6) / 4000)
+
+
+def test_delta_c_alpha_eq10():
+    c = torch.tensor([80000.0, 60000.0, 20000.0])
+    np.testing.assert_allclose(delta_c_alpha(c, 60000.0).numpy(), [0.0, 0.0, 40000.0])
+
+
+@pytest.mark.parametrize("guard", [True, False])
+def test_gradients_reach_every_coefficient_and_weight(guard):
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, physics_guard=guard)).double()
+    h = history(64)
+    h[:, 0, 3] = torch.linspace(-0.3, 0.3, 64, dtype=torch.float64)  # slip on both axles
+    _, lat = m.forward_latent(h)
+    coeffs = lat.coefficients
+    coeffs.retain_grad()
+    res, _ = m.physics(h, coeffs)
+    res.pow(2).sum().backward()
+    assert coeffs.grad is not None
+    per_coeff = coeffs.grad.abs().sum(dim=0)
+    assert torch.all(per_coeff > 0), dict(zip(COEFFICIENTS, per_coeff.tolist()))
+    m.zero_grad()
+    m(h).pow(2).sum().backward()
+    for name, p in m.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+
+
+@pytest.mark.parametrize("kind", ["ffnn", "dpm"])
+def test_batch_of_one_equals_batch(kind):
+    m = build_model(ModelConfig(kind=kind, vehicle=VEH)).double()
+    h = history(16)
+    full = m(h)
+    for i in (0, 7, 15):
+        torch.testing.assert_close(m(h[i:i + 1])[0], full[i])
+
+
+@pytest.mark.parametrize("guard", [True, False])
+def test_dpm_is_finite_at_standstill_and_with_wild_coefficients(guard):
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, physics_guard=guard)).double()
+    h = torch.zeros(4, 4, 5, dtype=torch.float64)
+    h[1, 0, 1] = 3.0  # sideways at vx = 0
+    h[2, 0, 3] = 0.5
+    res, lat = m.forward_latent(h)
+    assert torch.isfinite(res).all() and all(torch.isfinite(t).all() for t in lat)
+    z = torch.full((4, 9), 1e4, dtype=torch.float64)
+    coeffs = m.coefficients(z)
+    res, lat = m.physics(history(4), coeffs)
+    assert torch.isfinite(res).all() and torch.isfinite(lat.delta_c_alpha).all()
+
+
+def test_guard_keeps_coefficients_in_range():
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, physics_guard=True)).double()
+    c = m.coefficients(torch.randn(1000, 9, dtype=torch.float64) * 50)
+    b, d = c[:, [1, 5]], c[:, [3, 7]]
+    assert b.min() >= 1.0 and b.max() <= 40.0 and d.min() >= 0.02 and d.max() <= 1.6
+
+
+@pytest.mark.parametrize("kind", ["ffnn", "dpm"])
+def test_save_load_same_outputs(tmp_path, kind):
+    m = build_model(ModelConfig(kind=kind, vehicle=VEH, hidden=(32, 32, 32)))
+    m.input_norm.mean.fill_(0.5)
+    m.target_std.fill_(0.02)
+    path = save_model(m, tmp_path / f"{kind}.pt", meta={"command": "test"})
+    m2, meta = load_model(path)
+    h = history(10).float()
+    torch.testing.assert_close(m2(h), m.eval()(h), rtol=0, atol=0)
+    assert meta["command"] == "test" and m2.config == m.config
+
+
+def test_tampered_and_malicious_files_refused(tmp_path):
+    m = build_model(ModelConfig(kind="dpm", vehicle=VEH, hidden=(16, 16, 16)))
+    path = save_model(m, tmp_path / "dpm.pt")
+    payload = torch.load(path, weights_only=True)
+    payload["state_dict"]["trunk.out.bias"] += 1.0  # weights changed after saving
+    torch.save(payload, tmp_path / "tampered.pt")
+    with pytest.raises(ModelFileError, match="checksum"):
+        load_model(tmp_path / "tampered.pt")
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    with open(tmp_path / "evil.pt", "wb") as fh:
+        pickle.dump({"format": "dpm_ros.model", "x": Evil()}, fh)
+    with pytest.raises(ModelFileError, match="not a safe"):
+        load_model(tmp_path / "evil.pt")
+    torch.save({"format": "something_else"}, tmp_path / "other.pt")
+    with pytest.raises(ModelFileError, match="not a dpm_ros model"):
+        load_model(tmp_path / "other.pt")
+    (tmp_path / "trunc.pt").write_bytes(path.read_bytes()[:200])
+    with pytest.raises(ModelFileError):
+        load_model(tmp_path / "trunc.pt")
+    with pytest.raises(ModelFileError, match="does not exist"):
+        load_model(tmp_path / "missing.pt")
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="kind"):
+        ModelConfig(kind="rnn", vehicle=VEH)
+    with pytest.raises(ValueError, match="positive"):
+        VehicleConstants(mass=-1.0, yaw_inertia=1.0, lf=1.0, lr=1.0)
+    p = load_vehicle_params()
+    v = VehicleConstants.from_vehicle_params(p)
+    assert v.fz_front + v.fz_rear == pytest.approx(p.mass * 9.81)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+def test_runs_on_cuda():
+    m = build_model(ModelConfig(kind="dpm", vehicle=VEH)).cuda()
+    out = m(history(32).float().cuda())
+    assert out.device.type == "cuda" and torch.isfinite(out).all()
