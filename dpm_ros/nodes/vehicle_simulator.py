@@ -256,7 +256,18 @@ class VehicleSimulatorNode(Node):
             self.stale[which] = False
             self.get_logger().info(f"{'pedal' if which == 'pedals' else which} commands back")
 
+    def _out_of_order(self, which: str, msg: JointState) -> bool:
+        """An older stamp than the command already held is late: ignore it (never step backwards)."""
+        ns = c.stamp_to_ns(msg.header.stamp)
+        if ns < self.cmd_stamp[which]:
+            self.get_logger().warning(f"ignored out-of-order {which} command stamped {ns * 1e-9:.3f} s "
+                                      f"(holding {self.cmd_stamp[which] * 1e-9:.3f} s)", throttle_duration_sec=2.0)
+            return True
+        return False
+
     def _on_steering(self, msg: JointState) -> None:
+        if self._out_of_order("steering", msg):
+            return
         try:
             steer = c.steering_from_msg(msg)
         except CommandError as err:
@@ -268,6 +279,8 @@ class VehicleSimulatorNode(Node):
         self._lockstep_try()
 
     def _on_pedals(self, msg: JointState) -> None:
+        if self._out_of_order("pedals", msg):
+            return
         try:
             self.throttle, self.brake = c.pedals_from_msg(msg)
         except CommandError as err:

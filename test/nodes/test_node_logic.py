@@ -172,3 +172,21 @@ def test_profile_driver_answers_each_stamp_relative_to_the_first(context, tmp_pa
         assert node.finished.done()  # exit_when_done: stops after the answer at the end
     finally:
         node.destroy_node()
+
+
+def test_simulator_ignores_out_of_order_commands(context):
+    """A late command with an older stamp than the one held never replaces it."""
+    from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode
+
+    node = VehicleSimulatorNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep")])
+    try:
+        node._on_steering(c.steering_cmd_msg(5 * MS100, 0.1))
+        node._on_steering(c.steering_cmd_msg(3 * MS100, -0.2))  # late
+        assert node.steer == pytest.approx(0.1) and node.cmd_stamp["steering"] == 5 * MS100
+        node._on_pedals(c.pedal_cmd_msg(5 * MS100, 0.4, 0.0))
+        node._on_pedals(c.pedal_cmd_msg(4 * MS100, 0.0, 1.0))  # late
+        assert (node.throttle, node.brake) == (pytest.approx(0.4), 0.0)
+        node._on_steering(c.steering_cmd_msg(6 * MS100, float("nan")))  # bad value: rejected too
+        assert node.steer == pytest.approx(0.1)
+    finally:
+        node.destroy_node()
