@@ -64,7 +64,8 @@ def bench_graph(seconds: float) -> float:
             graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")])
             sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
                               params={"mode": "lockstep", "track": "six_corner", "max_duration": seconds,
-                                      "wait_for_subscribers": 3})  # PI, driver, monitor
+                                      "wait_for_subscribers": 3,  # PI, driver, monitor
+                                      "lockstep_timeout": 30.0})
             if not mon.spin_until(lambda: not sim.running(), 60.0 + 5.0 * seconds):
                 raise RuntimeError(f"graph benchmark did not finish; logs in {graph.log_dir}")
             mon.spin_for(0.2)

@@ -1,4 +1,7 @@
-"""Scripted drive over the real ROS graph: simulator, PI and profile driver as separate processes.
+"""A drive over the real ROS graph: simulator, PI and a driver node as separate processes.
+
+The driver is ``profile_driver`` with a scripted profile (the default) or any node that answers
+odometry with steering and v_des, e.g. ``maneuver_driver`` (``driver`` / ``driver_params``).
 
 The simulator runs in lockstep, so the result is the same floats as the in-process run of
 :mod:`dpm_ros.experiments.scripted_drive` regardless of CPU speed.  A :class:`GraphMonitor` in this
@@ -21,14 +24,19 @@ from dpm_ros.paths import config_file
 
 @dataclass(frozen=True)
 class GraphDriveConfig:
+    """``profile`` is for ``profile_driver``; another ``driver`` takes ``profile=None`` and its
+    parameters in ``driver_params`` (on top of ``config/<driver>.yaml`` when that exists)."""
+
     track: str
-    profile: ScriptedProfile
+    profile: ScriptedProfile | None
     duration: float
     mu: float | None = None
     corner_mu: Sequence[float] | None = None
     log_dir: Path | None = None
     sim_params: dict = field(default_factory=dict)
     startup_timeout: float = 30.0
+    driver: str = "profile_driver"
+    driver_params: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -65,6 +73,9 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
 
+    if (cfg.driver == "profile_driver") != (cfg.profile is not None):
+        raise ValueError("give a profile exactly when the driver is profile_driver "
+                         f"(driver {cfg.driver!r}, profile {getattr(cfg.profile, 'name', None)!r})")
     log_dir = Path(cfg.log_dir or tempfile.mkdtemp(prefix="dpm_ros_drive_"))
     log_dir.mkdir(parents=True, exist_ok=True)
     env = isolated_ros_env()
@@ -73,8 +84,11 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
         "mode": "lockstep",
         "track": cfg.track,
         "max_duration": n_steps * 0.1,  # one step more than logged: its commands close the last row
-        "wait_for_subscribers": 3,  # pi_controller, profile_driver and the monitor
+        "wait_for_subscribers": 3,  # pi_controller, the driver and the monitor
         "wait_for_all_outputs": True,
+        # An experiment must not depend on timing: on a loaded 2-core machine one slow step must
+        # not fall back to the held command (the node default of 1 s suits interactive use).
+        "lockstep_timeout": 30.0,
         **({"mu": float(cfg.mu)} if cfg.mu is not None and math.isfinite(cfg.mu) else {}),
         **({"corner_mu": [float(v) for v in cfg.corner_mu]} if cfg.corner_mu else {}),
         **cfg.sim_params,
@@ -82,12 +96,18 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     with environment(env):  # the monitor lives in this process and must join the same domain
         with GraphMonitor() as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
             graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
-            graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")],
-                        params={"profile": str(_profile_file(cfg.profile, log_dir))})
+            driver_params = dict(cfg.driver_params)
+            if cfg.profile is not None:
+                driver_params = {"profile": str(_profile_file(cfg.profile, log_dir)), **driver_params}
+            try:
+                driver_files = [config_file(f"{cfg.driver}.yaml")]
+            except FileNotFoundError:
+                driver_files = []
+            graph.start(cfg.driver, params_files=[f for f in driver_files if f.is_file()], params=driver_params)
             # The commanders' publishers reach the monitor before the simulator exists, and the
             # simulator waits for the monitor before t_0: no message of the run is missed.
             if not mon.wait_for_publishers(["steering_cmd", "v_des", "pedal_cmd"], timeout=cfg.startup_timeout):
-                raise GraphDriveError(f"pi_controller/profile_driver did not come up; logs in {log_dir}")
+                raise GraphDriveError(f"pi_controller/{cfg.driver} did not come up; logs in {log_dir}")
             sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
                               params=sim_params)
             if not mon.spin_until(lambda: len(mon.odom) > 0, cfg.startup_timeout):

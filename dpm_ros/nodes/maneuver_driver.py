@@ -1,0 +1,119 @@
+"""maneuver_driver: the training-data driver — answers each odometry message with (δ, v_des).
+
+For odometry stamped t it publishes ``vehicle/steering_cmd`` and ``vehicle/v_des`` stamped t, with
+the values of a :mod:`dpm_ros.driving` maneuver (``zigzag``, ``high_speed``, ``slide`` or
+``random``) for ``(t − t_start, odometry)`` (t_start = the first odometry stamp).  The same
+commands the SMPPI controller will publish, so recorded data has the closed-loop input structure.
+It reads odometry only — never ground truth or friction; ``track`` gives the track maneuvers the
+centre line.  Repeated stamps (the lockstep simulator's resends) are answered again with the cached
+values without advancing the driver; older stamps are ignored.  A simulator reset (pose jump, time
+going on) is driven through like any other state.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dpm_ros.driving.maneuvers import MANEUVERS, TRACK_MANEUVERS, V_MAX, make_driver
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
+
+NODE_NAME = "maneuver_driver"
+
+USAGE = """\
+usage: maneuver_driver [--ros-args --params-file config/maneuver_driver.yaml -p name:=value ...]
+
+Answers vehicle/odom with vehicle/steering_cmd and vehicle/v_des from a training maneuver.
+Parameters: maneuver (zigzag | high_speed | slide | random), track (centre line for zigzag and
+high_speed; name in config/tracks or YAML path), seed (integer >= 0), v_max [m/s, default 40 km/h],
+vehicle_config (vehicle YAML for steering limit and wheelbase; '' = config/vehicle.yaml).
+"""
+
+SPECS = (
+    ParamSpec("maneuver", "zigzag", "training maneuver", choices=MANEUVERS, dynamic=False),
+    ParamSpec("track", "six_corner", "track whose centre line zigzag/high_speed follow (config/tracks name or "
+              "YAML path; slide/random ignore it); must match the simulator's track", dynamic=False),
+    ParamSpec("seed", 0, "seed of the maneuver's random generator", kind=INT, lo=0, hi=2**32 - 1,
+              dynamic=False),
+    ParamSpec("v_max", V_MAX, "highest v_des", lo=0.0, hi=40.0, lo_open=True, dynamic=False, unit="m/s"),
+    ParamSpec("vehicle_config", "", "vehicle parameter YAML (steering limit, wheelbase); '' = config/vehicle.yaml",
+              dynamic=False),
+)
+
+
+class ManeuverDriverNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = NodeParams(self, SPECS)
+        p = self.params
+        from dpm_ros.track import TrackError, load_track
+        from dpm_ros.vehicle import load_vehicle_params
+
+        cfg = p["vehicle_config"] or None
+        try:
+            vehicle = load_vehicle_params(cfg)
+        except (ValueError, OSError) as err:
+            raise NodeConfigError(f"vehicle_config {cfg or '(default)'}: {err}") from None
+        maneuver = p["maneuver"]
+        track = None
+        if maneuver in TRACK_MANEUVERS:
+            try:
+                track = load_track(p["track"])
+            except TrackError as err:
+                raise NodeConfigError(str(err)) from None
+        try:
+            self.driver = make_driver(maneuver, track, p["seed"], p["v_max"], vehicle)
+        except (TrackError, ValueError) as err:
+            raise NodeConfigError(str(err)) from None
+        self.t_start_ns: int | None = None
+        self.last: tuple[int, float, float] | None = None  # (stamp, steer, v_des) last answered
+        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
+        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
+        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        where = f" on {track.name}" if track is not None else ""
+        self.get_logger().info(f"maneuver {maneuver}{where}, seed {p['seed']}, v_max {p['v_max']:g} m/s")
+
+    def answer(self, ns: int, state: c.OdomState) -> tuple[float, float] | None:
+        """(steer, v_des) for odometry stamped ``ns``: new stamps advance the driver, the last
+        stamp again gives the cached answer, older stamps None."""
+        if self.last is not None:
+            last_ns, steer, v_des = self.last
+            if ns == last_ns:
+                return steer, v_des
+            if ns < last_ns:
+                return None
+        if self.t_start_ns is None:
+            self.t_start_ns = ns
+        steer, v_des = self.driver.command((ns - self.t_start_ns) * 1e-9,
+                                           (state.x, state.y, state.yaw, state.vx, state.vy, state.r))
+        self.last = (ns, steer, v_des)
+        return steer, v_des
+
+    def _on_odom(self, msg: Odometry) -> None:
+        state = c.state_from_odometry(msg)
+        if not all(math.isfinite(v) for v in state[1:]):
+            self.get_logger().warning("non-finite odometry: answered with steer 0, v_des 0",
+                                      throttle_duration_sec=5.0)
+        out = self.answer(state.t_ns, state)
+        if out is None:
+            return
+        self.pub_steer.publish(c.steering_cmd_msg(state.t_ns, out[0]))
+        self.pub_vdes.publish(c.v_des_msg(state.t_ns, out[1]))
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(ManeuverDriverNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
