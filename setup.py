@@ -17,6 +17,7 @@ NODES = {
     "vehicle_simulator": "dpm_ros.nodes.vehicle_simulator",
     "pi_controller": "dpm_ros.nodes.pi_controller",
     "profile_driver": "dpm_ros.nodes.profile_driver",
+    "maneuver_driver": "dpm_ros.nodes.maneuver_driver",
 }
 
 
