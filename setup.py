@@ -18,6 +18,8 @@ NODES = {
     "pi_controller": "dpm_ros.nodes.pi_controller",
     "profile_driver": "dpm_ros.nodes.profile_driver",
     "maneuver_driver": "dpm_ros.nodes.maneuver_driver",
+    "bag_recorder": "dpm_ros.nodes.bag_recorder",
+    "bag_player": "dpm_ros.nodes.bag_player",
 }
 
 

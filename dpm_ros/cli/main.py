@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import bench, demo, sim
+from dpm_ros.cli import bag, bench, demo, sim
 
-SUBCOMMANDS = (sim, demo, bench)
+SUBCOMMANDS = (sim, demo, bench, bag)
 
 
 class CliError(Exception):

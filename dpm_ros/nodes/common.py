@@ -640,8 +640,12 @@ def make_executor(context: Any = None) -> Any:
     return SingleThreadedExecutor(context=context)
 
 
-def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "") -> int:
+def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "",
+             prepare: Callable[[], None] | None = None) -> int:
     """init -> construct -> spin -> destroy -> shutdown; returns the process exit status.
+
+    ``prepare`` runs before the node joins the graph (e.g. compiling numba kernels, which can take
+    seconds on a fresh install), so a node that is visible is also responsive to SIGINT.
 
     SIGINT/SIGTERM end the spin loop (within ``SPIN_POLL_S``), then the node is destroyed and
     rclpy shut down: exit status 0, no traceback.  A node that sets ``self.finished`` (an rclpy
@@ -663,6 +667,11 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
     stop.install()
     rc = 0
     node = None
+    if prepare is not None:
+        prepare()
+        if stop.signum is not None:
+            stop.restore()
+            return 0
     try:
         rclpy.init(args=argv, signal_handler_options=(SignalHandlerOptions.NO if stop.installed
                                                       else SignalHandlerOptions.ALL))

@@ -431,8 +431,15 @@ class VehicleSimulatorNode(Node):
         return response
 
 
+def _compile_kernels() -> None:
+    """Build (or load from numba's cache) the physics kernels before the node joins the graph."""
+    from dpm_ros.vehicle import VehicleSimulator
+
+    VehicleSimulator().step(0.0, 0.0, 0.0)
+
+
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(VehicleSimulatorNode, args, usage=USAGE)
+    return c.run_node(VehicleSimulatorNode, args, usage=USAGE, prepare=_compile_kernels)
 
 
 if __name__ == "__main__":

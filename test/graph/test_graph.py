@@ -50,10 +50,17 @@ def run_lockstep(tmp_path: Path, profile: Path, duration: float, topics: tuple[s
     logs = tmp_path / f"logs_{profile.stem}_{len(list(tmp_path.glob('logs_*')))}"
     with GraphMonitor(topics=topics) as mon, NodeGraph(log_dir=logs) as graph:
         sim = graph.start("vehicle_simulator", params_files=[config("vehicle_simulator.yaml")],
-                          params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration})
+                          params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration,
+                                  # start only once this monitor and both controllers listen, and
+                                  # re-publish t_0 then: no message of the run can be missed
+                                  "wait_for_subscribers": 3 if "odom" in topics else 2,
+                                  "wait_for_all_outputs": False,
+                                  # a loaded machine must not turn a slow step into a held command
+                                  "lockstep_timeout": 30.0})
         # the simulator waits for the controllers; make sure its topics reach us before they start
         assert not {"pedal_cmd", "steering_cmd", "v_des"} & set(topics), "record simulator topics only"
         assert mon.wait_for_publishers(topics, timeout=START_TIMEOUT), sim.log()
+        # every recorded output is matched before the controllers exist, so before t_0 is re-sent
         assert mon.spin_until(lambda: bool(mon.odom), timeout=START_TIMEOUT), sim.log()  # t_0 resends
         graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
         graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
