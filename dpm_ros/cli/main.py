@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import bag, bench, demo, sim
+from dpm_ros.cli import bag, bench, collect, demo, sim
 
-SUBCOMMANDS = (sim, demo, bench, bag)
+SUBCOMMANDS = (sim, demo, bench, bag, collect)
 
 
 class CliError(Exception):

@@ -1,0 +1,121 @@
+"""Bags -> :class:`~dpm_ros.data.episodes.Episode` (no ROS import: CDR decoded from the bags' schemas).
+
+One bag directory is one episode by default.  Rows are the odometry stamps that the recorded
+commands answered (steering_cmd and v_des with the same header stamp — the lockstep protocol);
+an odometry stamp without both commands ends a contiguous stretch (the dataset's gap rule then
+keeps windows from crossing it).  Ground-truth topics, when recorded, are joined by stamp and
+travel as evaluation-only channels.  A folder of bags, optionally with a ``campaign.yaml``
+manifest (name, maneuver, track, mu, seed per episode), gives a list of episodes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from dpm_ros.data.episodes import Episode
+
+ODOM = "/vehicle/odom"
+STEERING = "/vehicle/steering_cmd"
+V_DES = "/vehicle/v_des"
+GT_FRONT = "/ground_truth/front_axle_wrench"
+GT_REAR = "/ground_truth/rear_axle_wrench"
+GT_SLIP = "/ground_truth/slip_angles"
+GT_STATUS = "/ground_truth/vehicle_status"
+ACTUATORS = "/vehicle/actuators"
+TOPICS = (ODOM, STEERING, V_DES, GT_FRONT, GT_REAR, GT_SLIP, GT_STATUS, ACTUATORS)
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _joint(msg, name: str) -> float:
+    names = list(msg.name)
+    return float(msg.position[names.index(name)]) if name in names else float("nan")
+
+
+def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | None = None) -> Episode:
+    """Read one bag directory into an episode (see the module docstring for the alignment)."""
+    from dpm_ros.bag.reader import BagReader
+
+    path = Path(path)
+    odom: dict[int, tuple[float, float, float, float, float]] = {}
+    steer: dict[int, float] = {}
+    vdes: dict[int, float] = {}
+    truth: dict[str, dict[int, float]] = {k: {} for k in ("fy_front", "fy_rear", "alpha_front", "alpha_rear",
+                                                          "mu_min", "steer")}
+    with BagReader(path) as bag:
+        recorded = bag.topics()
+        present = [t for t in TOPICS if t in recorded]
+        missing = [t for t in (ODOM, STEERING, V_DES) if t not in present]
+        if missing:
+            raise ValueError(f"bag {path} lacks {', '.join(missing)} (needed for training)")
+        for m in bag.messages(present):
+            msg = bag.decode(m)
+            ns = _ns(msg.header.stamp)
+            if m.topic == ODOM:
+                p, tw = msg.pose.pose, msg.twist.twist
+                odom.setdefault(ns, (tw.linear.x, tw.linear.y, tw.angular.z, p.position.x, p.position.y))
+            elif m.topic == STEERING:
+                steer.setdefault(ns, _joint(msg, "steering"))
+            elif m.topic == V_DES:
+                vdes.setdefault(ns, float(msg.twist.linear.x))
+            elif m.topic == GT_FRONT:
+                truth["fy_front"].setdefault(ns, float(msg.wrench.force.y))
+            elif m.topic == GT_REAR:
+                truth["fy_rear"].setdefault(ns, float(msg.wrench.force.y))
+            elif m.topic == GT_SLIP:
+                truth["alpha_front"].setdefault(ns, float(msg.vector.x))
+                truth["alpha_rear"].setdefault(ns, float(msg.vector.y))
+            elif m.topic == GT_STATUS and msg.status:
+                vals = {kv.key: kv.value for kv in msg.status[0].values}
+                mus = [float(vals[k]) for k in ("mu_fl", "mu_fr", "mu_rl", "mu_rr") if k in vals]
+                if mus:
+                    truth["mu_min"].setdefault(ns, min(mus))
+            elif m.topic == ACTUATORS:
+                truth["steer"].setdefault(ns, _joint(msg, "steering"))
+    stamps = sorted(ns for ns in odom if ns in steer and ns in vdes)
+    if not stamps:
+        raise ValueError(f"bag {path}: no odometry stamp has both a steering and a v_des command")
+    t_ns = np.array(stamps, dtype=np.int64)
+    state = np.array([odom[s][:3] for s in stamps])
+    action = np.array([(steer[s], vdes[s]) for s in stamps])
+    channels = {"x": np.array([odom[s][3] for s in stamps]), "y": np.array([odom[s][4] for s in stamps])}
+    for k, d in truth.items():
+        if d:
+            channels[k] = np.array([d.get(s, np.nan) for s in stamps])
+    return Episode(name=name or path.name, t_ns=t_ns, state=state, action=action, truth=channels,
+                   meta=dict(meta or {}))
+
+
+def bag_dirs(folder: str | Path) -> list[Path]:
+    """Bag directories below ``folder`` (a directory with a metadata.yaml or .mcap files), sorted."""
+    folder = Path(folder)
+    if not folder.exists():
+        raise ValueError(f"no such bag folder: {folder}")
+    if (folder / "metadata.yaml").is_file() or list(folder.glob("*.mcap")):
+        return [folder]
+    found = sorted(p for p in folder.iterdir() if p.is_dir() and
+                   ((p / "metadata.yaml").is_file() or any(p.glob("*.mcap"))))
+    if not found:
+        raise ValueError(f"{folder} holds no bags")
+    return found
+
+
+def episodes_from_folder(folder: str | Path, progress: bool = False) -> list[Episode]:
+    """Every bag below ``folder`` as an episode; metadata from ``campaign.yaml`` where present."""
+    folder = Path(folder)
+    manifest = {}
+    if (folder / "campaign.yaml").is_file():
+        doc = yaml.safe_load((folder / "campaign.yaml").read_text()) or {}
+        manifest = {e["name"]: e for e in doc.get("episodes", []) if isinstance(e, dict) and "name" in e}
+    dirs: Iterable[Path] = bag_dirs(folder)
+    if progress:
+        from tqdm import tqdm
+
+        dirs = tqdm(list(dirs), desc="read bags", unit="bag")
+    return [episode_from_bag(d, name=d.name, meta=manifest.get(d.name, {})) for d in dirs]
