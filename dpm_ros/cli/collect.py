@@ -23,6 +23,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-episodes", type=int, default=None, help="record only the first N episodes of the plan")
     p.add_argument("--max-episode-s", type=positive_float, default=None,
                    help="longest episode [s] (training default 90, validation 120)")
+    p.add_argument("--mu-levels", type=lambda t: [float(v) for v in t.split(",")], default=None,
+                   help="training friction levels (default 0.4,0.5,...,1.0)")
+    p.add_argument("--compression", choices=("none", "zstd", "lz4"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     p.set_defaults(func=run)
 
@@ -36,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
         plan = validation_campaign(minutes=args.minutes or 4.0, seed=1 if args.seed is None else args.seed, **kw)
     else:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
+        if args.mu_levels:
+            kw["mu_levels"] = args.mu_levels
         plan = training_campaign(minutes=args.minutes or 70.0, seed=0 if args.seed is None else args.seed, **kw)
     if args.max_episodes is not None:
         plan = plan[: max(0, args.max_episodes)]
@@ -45,6 +50,6 @@ def run(args: argparse.Namespace) -> int:
         for ep in plan:
             print(f"  {ep.name:<28} {ep.track:<12} {ep.duration:6.1f} s  seed {ep.seed}")
         return 0
-    out = collect(plan, args.out)
+    out = collect(plan, args.out, compression=args.compression)
     print(f"wrote {len(plan)} bags and {out / 'campaign.yaml'}")
     return 0

@@ -38,7 +38,8 @@ def episode_meta(ep: Episode) -> dict:
             "duration_s": ep.duration, "seed": ep.seed, "v_max": ep.v_max}
 
 
-def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 60.0) -> Path:
+def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 60.0,
+                   compression: str = "zstd") -> Path:
     """Drive and record one episode into ``out_dir / ep.name``; returns the bag directory."""
     from dpm_ros.graph.env import environment, isolated_ros_env
     from dpm_ros.graph.monitor import GraphMonitor
@@ -55,7 +56,8 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
     driver = {"maneuver": ep.maneuver, "track": ep.track, "seed": int(ep.seed), "v_max": float(ep.v_max)}
     with environment(env), GraphMonitor(topics=()) as probe, NodeGraph(env=env, log_dir=log_dir) as graph:
         rec = graph.start("bag_recorder", params_files=[config_file("bag_recorder.yaml")],
-                          params={"output": str(bag), "topics": list(RECORDED_TOPICS), "discovery_period": 0.1})
+                          params={"output": str(bag), "topics": list(RECORDED_TOPICS), "discovery_period": 0.1,
+                                  "compression": compression})
         graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
         graph.start("maneuver_driver", params_files=[config_file("maneuver_driver.yaml")], params=driver)
 
@@ -79,13 +81,15 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
 
 
 def collect(episodes: Sequence[Episode], out_dir: str | Path, progress: bool = True,
-            command: str | None = None) -> Path:
+            command: str | None = None, compression: str = "zstd") -> Path:
     """Record every episode into ``out_dir`` (must be new or empty) and write ``campaign.yaml``."""
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise CollectError(f"{out_dir} exists and is not empty; choose a new folder")
     out_dir.mkdir(parents=True, exist_ok=True)
-    log_dir = out_dir / ".logs"
+    import tempfile
+
+    log_dir = Path(tempfile.mkdtemp(prefix="dpm_ros_collect_logs_"))  # node logs stay out of the data
     eps = list(episodes)
     it = eps
     bar = None
@@ -97,7 +101,7 @@ def collect(episodes: Sequence[Episode], out_dir: str | Path, progress: bool = T
     t0 = time.monotonic()
     done = []
     for ep in it:
-        record_episode(ep, out_dir, log_dir / ep.name)
+        record_episode(ep, out_dir, log_dir / ep.name, compression=compression)
         done.append(episode_meta(ep))
         manifest = {"command": command or " ".join(shlex.quote(a) for a in sys.argv),
                     "episodes": done, "wall_s": round(time.monotonic() - t0, 1),
