@@ -138,9 +138,27 @@ def build_dataset(episodes: list[Episode], settings: DatasetSettings | None = No
     return data
 
 
+def save_cached(path: Path, data: TrainTestData) -> None:
+    """Write ``data`` (arrays, episode names, content hash) to an ``.npz`` cache file."""
+    _save_cache(path, data)
+
+
+def load_cached(path: Path, settings: DatasetSettings) -> TrainTestData | None:
+    """The cached dataset at ``path``, or None when there is none (or it is unreadable)."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = [str(n) for n in z["episode_names"]]
+            digest = str(z["content_hash"])
+        return _load_cache(path, names, settings, digest)
+    except (OSError, KeyError, ValueError):
+        return None
+
+
 def _save_cache(path: Path, data: TrainTestData) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {}
+    arrays = {"episode_names": np.array(data.episode_names), "content_hash": np.array(data.content_hash)}
     for split in ("train", "test"):
         s: SplitArrays = getattr(data, split)
         arrays.update({f"{split}/history": s.history, f"{split}/target": s.target,

@@ -119,3 +119,47 @@ def episodes_from_folder(folder: str | Path, progress: bool = False) -> list[Epi
 
         dirs = tqdm(list(dirs), desc="read bags", unit="bag")
     return [episode_from_bag(d, name=d.name, meta=manifest.get(d.name, {})) for d in dirs]
+
+
+def bag_files_hash(folder: str | Path) -> str:
+    """SHA-256 over the names and bytes of every bag file and the manifest below ``folder``."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for d in bag_dirs(folder):
+        for f in sorted(d.glob("*.mcap")):
+            h.update(f"{d.name}/{f.name}".encode())
+            with open(f, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+    manifest = Path(folder) / "campaign.yaml"
+    if manifest.is_file():
+        h.update(manifest.read_bytes())
+    return h.hexdigest()
+
+
+def dataset_from_folder(folder: str | Path, settings=None, cache_dir: str | Path | None = None,
+                        progress: bool = False):
+    """:func:`~dpm_ros.data.dataset.build_dataset` of every bag below ``folder``.
+
+    With ``cache_dir`` the result is cached under the hash of the bag files themselves, so a
+    repeated build neither decodes the bags nor rebuilds windows.
+    """
+    from dpm_ros.data.dataset import DatasetSettings, build_dataset, load_cached, save_cached
+
+    settings = settings or DatasetSettings()
+    key = None
+    if cache_dir is not None:
+        import hashlib
+        import json
+        from dataclasses import asdict
+
+        key = hashlib.sha256((bag_files_hash(folder) + json.dumps(asdict(settings), sort_keys=True)).encode()
+                             ).hexdigest()
+        cached = load_cached(Path(cache_dir) / f"bags_{key[:16]}.npz", settings)
+        if cached is not None:
+            return cached
+    data = build_dataset(episodes_from_folder(folder, progress=progress), settings)
+    if key is not None:
+        save_cached(Path(cache_dir) / f"bags_{key[:16]}.npz", data)
+    return data

@@ -39,3 +39,13 @@ def test_sample_reads_in_rosbags():
             reader.deserialize(raw, conn.msgtype)
             n += 1
     assert n > 4 * 200 * 8
+
+
+def test_folder_cache_skips_decoding(tmp_path, monkeypatch):
+    from dpm_ros.data import from_bags
+
+    first = from_bags.dataset_from_folder(SAMPLE, DatasetSettings(segment_s=5.0), cache_dir=tmp_path)
+    monkeypatch.setattr(from_bags, "episodes_from_folder", lambda *a, **k: (_ for _ in ()).throw(AssertionError("decoded")))
+    again = from_bags.dataset_from_folder(SAMPLE, DatasetSettings(segment_s=5.0), cache_dir=tmp_path)
+    assert again.episode_names == first.episode_names and again.content_hash == first.content_hash
+    assert (again.train.history == first.train.history).all()
