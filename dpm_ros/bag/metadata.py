@@ -21,18 +21,7 @@ from typing import Any
 import yaml
 
 from dpm_ros.bag.errors import BagError
-from dpm_ros.bag.qos import QosProfile, parse_profiles, profiles_to_list
-
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available: much faster
-_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-
-
-def _yaml_load(text: str | bytes) -> Any:
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a safe loader
-
-
-def _yaml_dump(data: Any, **kw: Any) -> str:
-    return yaml.dump(data, Dumper=_Dumper, **kw)
+from dpm_ros.bag.qos import QosProfile, _yaml_dump, _yaml_load, parse_profiles, profiles_to_list
 
 
 METADATA_FILE = "metadata.yaml"
