@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ast
 import os
+from collections import Counter
 import shutil
 import signal
 import subprocess
@@ -158,9 +159,12 @@ class GraphProbe:
         self.node = rclpy.create_node("dpm_ros_install_test_probe", context=self.context,
                                       start_parameter_services=False)
 
-    def nodes(self) -> set[tuple[str, str]]:
-        return set(self.node.get_node_names_and_namespaces()) - {
-            (self.node.get_name(), self.node.get_namespace())}
+    def nodes(self) -> Counter:
+        """(name, namespace) -> how many nodes of that name the graph lists.  A count, not a set: a
+        node killed by an earlier test can linger in discovery under the same name for a while."""
+        found = Counter(self.node.get_node_names_and_namespaces())
+        found[(self.node.get_name(), self.node.get_namespace())] -= 1
+        return +found
 
     def close(self) -> None:
         self.node.destroy_node()
@@ -181,7 +185,7 @@ def run_until_sigint(path: Path, env: dict[str, str], cwd: Path, probe: GraphPro
                                 stdin=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
-        added: set = set()
+        added: Counter = Counter()
         while time.monotonic() < deadline and proc.poll() is None:
             added = probe.nodes() - before
             if added:
