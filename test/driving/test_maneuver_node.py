@@ -10,10 +10,8 @@ import subprocess
 import time
 
 import pytest
-import rclpy
 import yaml
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 
@@ -39,14 +37,6 @@ class Recorder:
 
     def publish(self, msg):
         self.msgs.append(msg)
-
-
-@pytest.fixture()
-def context():
-    ctx = Context()
-    rclpy.init(args=[], context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture()

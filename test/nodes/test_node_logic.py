@@ -10,9 +10,7 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from dpm_ros.control.pi import PISpeedController
@@ -30,14 +28,6 @@ class Recorder:
 
     def publish(self, msg):
         self.msgs.append(msg)
-
-
-@pytest.fixture()
-def context():
-    ctx = Context()
-    rclpy.init(args=[], context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def odom(k: int, vx: float) -> Odometry:

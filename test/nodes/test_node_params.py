@@ -9,8 +9,6 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 
@@ -19,14 +17,6 @@ from dpm_ros.nodes.common import NodeConfigError, ParameterError
 from dpm_ros.nodes.pi_controller import PIControllerNode
 from dpm_ros.nodes.profile_driver import ProfileDriverNode
 from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode
-
-
-@pytest.fixture()
-def context():
-    ctx = Context()
-    rclpy.init(args=[], context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture()
