@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import bag, bench, collect, demo, sim
+from dpm_ros.cli import bag, bench, collect, demo, evaluate, sim, train
 
-SUBCOMMANDS = (sim, demo, bench, bag, collect)
+SUBCOMMANDS = (sim, demo, bench, bag, collect, train, evaluate)
 
 
 class CliError(Exception):

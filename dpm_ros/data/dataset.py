@@ -138,6 +138,13 @@ def build_dataset(episodes: list[Episode], settings: DatasetSettings | None = No
     return data
 
 
+def all_windows(episodes: list[Episode], settings: DatasetSettings | None = None) -> SplitArrays:
+    """Every valid window of every episode, in time order, without a split (validation drives)."""
+    settings = settings or DatasetSettings()
+    picks = [(i, _windows(ep, settings, np.zeros(len(ep), dtype=np.int64))) for i, ep in enumerate(episodes)]
+    return _stack(episodes, picks, settings.history)
+
+
 def save_cached(path: Path, data: TrainTestData) -> None:
     """Write ``data`` (arrays, episode names, content hash) to an ``.npz`` cache file."""
     _save_cache(path, data)

@@ -9,6 +9,7 @@ from typing import Any
 STATE_NAMES = ("vx", "vy", "r")
 ACTION_NAMES = ("delta", "v_des")
 FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
+STEERING_MODES = ("command", "learned_lag")
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,13 @@ class VehicleConstants:
 class ModelConfig:
     """Everything needed to rebuild a model from a file.
 
+    ``steering`` picks the δ the DPM's slip angles and bicycle layer use: ``"command"`` is the
+    paper's δ_t; ``"learned_lag"`` is δ_t − w·(δ_t − δ_{t−1}) with one learned w ∈ (0, 1), which
+    absorbs an actuator and tire-relaxation lag of up to one period (both δ's are in the history, so
+    a controller can roll it out).  ``substeps`` integrates the bicycle layer in that many Euler
+    steps over ``dt`` with the network's coefficients held and the slip angles re-evaluated: at
+    low speed the lateral dynamics are faster than 1/dt and a single step overshoots.
+
     ``hidden`` are the widths of the three hidden layers (the paper's four fully connected layers
     are three hidden + the output layer).  ``physics_guard`` bounds the DPM's Pacejka coefficients
     to physical ranges; off, they are unbounded affine maps of the last layer.
@@ -59,6 +67,8 @@ class ModelConfig:
     low_speed: float = 1.0                     # [m/s] vx floor in the slip-angle formula
     c_alpha_threshold: float = 60000.0         # [N/rad] C_α,th of the risk metric (paper eq. 10)
     stiffness_slip_min: float = 0.005          # [rad] below |α| the analytic stiffness B·C·D·Fz is used
+    steering: str = "command"                  # δ in the physics layers: see STEERING_MODES
+    substeps: int = 1                          # Euler sub-steps of the bicycle layer over dt (paper: 1)
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -68,6 +78,12 @@ class ModelConfig:
             raise ValueError(f"history must be a positive integer, got {self.history!r}")
         if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
             raise ValueError(f"hidden widths must be positive integers, got {self.hidden!r}")
+        if self.steering not in STEERING_MODES:
+            raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
+            raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
+        if self.steering == "learned_lag" and self.history < 2:
+            raise ValueError("steering 'learned_lag' needs a history of at least 2 steps")
         for k in ("dt", "low_speed", "c_alpha_threshold", "stiffness_slip_min"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):

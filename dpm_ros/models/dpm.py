@@ -48,6 +48,16 @@ class DeepPacejkaModel(nn.Module):
         self.input_norm = Normalizer(config.input_size)
         self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
         self.trunk = Trunk(config.input_size, config.hidden, len(COEFFICIENTS))
+        if config.steering == "learned_lag":
+            # w = sigmoid(lag_logit) starts at 0.5: half a period of delay
+            self.lag_logit = nn.Parameter(torch.zeros(()))
+
+    def steering_angle(self, history: torch.Tensor) -> torch.Tensor:
+        """δ the physics layers use (N,): the command δ_t, or δ_t lagged toward δ_{t−1}."""
+        delta = history[:, 0, 3]
+        if self.config.steering == "command":
+            return delta
+        return delta - torch.sigmoid(self.lag_logit) * (delta - history[:, 1, 3])
 
     def coefficients(self, z: torch.Tensor) -> torch.Tensor:
         """Map the last layer z4 (N, 9) to [Fx [N], Bf, Cf, Df, Ef, Br, Cr, Dr, Er]."""
@@ -67,20 +77,32 @@ class DeepPacejkaModel(nn.Module):
         return out * scale
 
     def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
-        """Residual (N, 3) and latent read-out from coefficients (N, 9) and the history."""
+        """Residual (N, 3) and latent read-out (at the state x_t) from coefficients (N, 9)."""
         cfg, veh = self.config, self.config.vehicle
         x = history[:, 0]
-        vx, vy, r, delta = x[:, 0], x[:, 1], x[:, 2], x[:, 3]
-        a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+        vx0, vy0, r0 = x[:, 0], x[:, 1], x[:, 2]
+        delta = self.steering_angle(history)
         fx, bf, cf, df, ef, br, cr, dr, er = coeffs.unbind(dim=-1)
-        fy_f = pacejka(a_f, bf, cf, df, ef, veh.fz_front)
-        fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
-        xdot = bicycle(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
+        h = cfg.dt / cfg.substeps
+        vx, vy, r = vx0, vy0, r0
+        latent = None
+        for _ in range(cfg.substeps):
+            a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+            fy_f = pacejka(a_f, bf, cf, df, ef, veh.fz_front)
+            fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
+            if latent is None:
+                latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
+            xdot = bicycle(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
+            vx, vy, r = vx + h * xdot[:, 0], vy + h * xdot[:, 1], r + h * xdot[:, 2]
+        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=-1), latent
+
+    def _latent(self, fy_f, fy_r, fx, a_f, a_r, coeffs) -> Latent:
+        cfg, veh = self.config, self.config.vehicle
+        br, cr, dr = coeffs[:, 5], coeffs[:, 6], coeffs[:, 7]
         small = a_r.abs() < cfg.stiffness_slip_min
         safe_a = torch.where(small, torch.ones_like(a_r), a_r)
         c_alpha = torch.where(small, veh.fz_rear * br * cr * dr, fy_r / safe_a)
-        latent = Latent(fy_f, fy_r, fx, a_f, a_r, c_alpha, delta_c_alpha(c_alpha, cfg.c_alpha_threshold), coeffs)
-        return xdot * cfg.dt, latent
+        return Latent(fy_f, fy_r, fx, a_f, a_r, c_alpha, delta_c_alpha(c_alpha, cfg.c_alpha_threshold), coeffs)
 
     def forward_latent(self, history: torch.Tensor) -> tuple[torch.Tensor, Latent]:
         z = self.trunk(self.input_norm(history.reshape(history.shape[0], -1)))

@@ -52,11 +52,16 @@ def save_model(model: nn.Module, path: str | Path, meta: dict[str, Any] | None =
     config = model.config.to_dict()
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
     payload = {"format": FORMAT, "version": VERSION, "config": config, "state_dict": state,
-               "meta": dict(meta or {}), "checksum": _checksum(config, state)}
+               "meta": _plain(meta or {}), "checksum": _checksum(config, state)}
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(payload, tmp)
     tmp.replace(path)
     return path
+
+
+def _plain(meta: dict[str, Any]) -> dict[str, Any]:
+    """``meta`` as JSON types only, so the file stays loadable with ``weights_only=True``."""
+    return json.loads(json.dumps(meta, default=str))
 
 
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[nn.Module, dict[str, Any]]:

@@ -1,0 +1,26 @@
+# `dpm-ros train` settings (command-line flags override).  FF-NN and DPM share everything here
+# except the `dpm:` block, which only the DPM's physics layers read: the fair-comparison rule of
+# issue [C] (same trunk, optimizer, schedule, epoch budget, early stopping, data and seeds).
+dataset:
+  history: 4          # H, paper eq. 4
+  dt: 0.1             # [s] control period
+  test_fraction: 0.3  # 7:3 split (paper IV-B), by 20 s segments
+  segment_s: 20.0
+  seed: 0             # split seed (fixed across model seeds so every run sees the same split)
+model:
+  hidden: [64, 64, 64]   # three ReLU hidden layers + the output layer = four FC layers
+train:
+  epochs: 300
+  batch_size: 256
+  lr: 0.001
+  weight_decay: 0.0
+  patience: 30            # early stopping on the test split (paper IV-B)
+  lr_decay_patience: 10   # ReduceLROnPlateau on the test score
+  lr_decay: 0.5
+seeds: [0, 1, 2]
+dpm:
+  physics_guard: true     # coefficients bounded to physical ranges (false: unbounded affine map)
+  steering: learned_lag   # "command" = the paper's δ_t; "learned_lag" = δ_t lagged toward δ_{t-1} by a learned w
+  substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)
+  low_speed: 1.0          # [m/s] vx floor in the slip angles
+  c_alpha_threshold: 60000.0  # [N/rad] C_α,th of ΔCα (paper eq. 10)

@@ -1,0 +1,1 @@
+"""Estimation experiments (no ROS): metrics, multi-step rollouts, latent-force checks, plots, report."""

@@ -1,0 +1,179 @@
+"""``dpm-ros evaluate``: the paper's estimation experiment (Tables II/III, Figs. 6-8) on trained models.
+
+Every model file carries its kind, seed and dataset settings; the test split is rebuilt from the
+training bags with exactly those settings (its hash is checked against the one the model was
+trained on), the validation drive is used whole.  Several seeds per kind give mean ± std.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dpm_ros.data.dataset import DatasetSettings, SplitArrays, all_windows
+from dpm_ros.data.from_bags import dataset_from_folder, episodes_from_folder
+from dpm_ros.evaluation.metrics import STATES, mean_std, nrmse_r2, rmse_emax
+from dpm_ros.evaluation.rollout import open_loop_errors
+from dpm_ros.models.io import load_model
+
+HORIZON_STEPS = 30          # 3 s at 0.1 s
+LOW_MU = 0.6                # corners at or below this μ count as "low friction" for the stiffness check
+SLIP_MIN = 0.01             # [rad] |α_r| above which the stiffness estimate is a secant, not the initial slope
+
+
+@dataclass
+class LoadedModel:
+    path: Path
+    model: torch.nn.Module
+    meta: dict
+    kind: str = field(init=False)
+    seed: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.kind = self.model.config.kind
+        self.seed = int(self.meta.get("seed", -1))
+
+
+def predict(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> np.ndarray:
+    """Residual predictions (M, 3) for every window."""
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(windows), batch):
+            out.append(model(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32)).double().numpy())
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def latent(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> dict[str, np.ndarray]:
+    """The DPM's latent read-out for every window, as NumPy arrays."""
+    parts: dict[str, list[np.ndarray]] = {}
+    with torch.no_grad():
+        for i in range(0, len(windows), batch):
+            _, lat = model.forward_latent(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32))
+            for k in ("fy_front", "fy_rear", "alpha_rear", "c_alpha_rear", "delta_c_alpha"):
+                parts.setdefault(k, []).append(getattr(lat, k).double().numpy())
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def stiffness_by_friction(lat: dict[str, np.ndarray], mu: np.ndarray) -> dict[str, float]:
+    """Median rear-stiffness estimate when cornering (|α_r| > SLIP_MIN) on low-μ corners and on μ = 1.
+
+    The paper's claim (Fig. 8): the estimate drops on slippery corners and recovers on dry road.
+    """
+    cornering = np.abs(lat["alpha_rear"]) > SLIP_MIN
+    low = cornering & (mu <= LOW_MU + 1e-9)
+    dry = mu >= 0.99
+    out = {"low_mu_cornering_median": float(np.median(lat["c_alpha_rear"][low])) if low.any() else float("nan"),
+           "dry_median": float(np.median(lat["c_alpha_rear"][dry])) if dry.any() else float("nan"),
+           "low_mu_cornering_samples": int(low.sum()), "dry_samples": int(dry.sum())}
+    out["ratio"] = out["low_mu_cornering_median"] / out["dry_median"] if out["dry_median"] else float("nan")
+    return out
+
+
+def _aggregate(per_seed: list[dict]) -> dict:
+    """{state: {rmse, emax}} over seeds → {state: {rmse: mean, emax: mean, rmse_std, emax_std, ...}}."""
+    out = {}
+    for s in STATES:
+        r = mean_std([m[s]["rmse"] for m in per_seed])
+        e = mean_std([m[s]["emax"] for m in per_seed])
+        out[s] = {"rmse": r["mean"], "emax": e["mean"], "rmse_std": r["std"], "emax_std": e["std"],
+                  "rmse_per_seed": r["values"], "emax_per_seed": e["values"]}
+    return out
+
+
+def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path, out_dir: Path,
+             cache_dir: str | None = None, provenance: dict | None = None) -> dict:
+    """Evaluate every model, write ``results.json``, plots and ``README.md`` to ``out_dir``."""
+    from dpm_ros.evaluation import plots
+    from dpm_ros.evaluation.report import write_readme
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    models = [LoadedModel(Path(p), *load_model(p)) for p in model_paths]
+    if not models:
+        raise ValueError("no models to evaluate")
+    kinds = sorted({m.kind for m in models}, key=lambda k: ("ffnn", "dpm").index(k))
+    settings_of = {json.dumps(m.meta.get("dataset", {}), sort_keys=True) for m in models}
+    if len(settings_of) != 1:
+        raise ValueError("the models were trained with different dataset settings; evaluate them separately")
+    settings = DatasetSettings(**json.loads(settings_of.pop()))
+    data = dataset_from_folder(test_folder, settings, cache_dir=cache_dir, progress=True)
+    stale = [str(m.path) for m in models if m.meta.get("data_hash") not in (None, data.content_hash)]
+    val_eps = episodes_from_folder(validation_folder, progress=True)
+    val = all_windows(val_eps, settings)
+    if len(val) == 0:
+        raise ValueError(f"{validation_folder}: no complete history windows")
+    results: dict = {"test": {}, "validation": {}, "open_loop": {}, "models": [], "latent_fy": {},
+                     "cornering_stiffness": {}}
+    open_loop: dict[str, list[np.ndarray]] = {}
+    per_seed: dict[str, dict[str, list]] = {k: {"test": [], "validation": []} for k in kinds}
+    latent_rows: list[dict] = []
+    for m in models:
+        te = rmse_emax(predict(m.model, data.test), data.test.target)
+        va = rmse_emax(predict(m.model, val), val.target)
+        per_seed[m.kind]["test"].append(te)
+        per_seed[m.kind]["validation"].append(va)
+        ol = open_loop_errors(m.model, val, steps=HORIZON_STEPS)
+        open_loop.setdefault(m.kind, []).append(ol)
+        row = {"path": str(m.path), "kind": m.kind, "seed": m.seed, "best_epoch": m.meta.get("best_epoch"),
+               "train_seconds": m.meta.get("seconds"), "test": te, "validation": va}
+        if m.kind == "dpm":
+            lat = latent(m.model, val)
+            row["latent_fy"] = {"front": nrmse_r2(lat["fy_front"], val.truth["fy_front"]),
+                                "rear": nrmse_r2(lat["fy_rear"], val.truth["fy_rear"])}
+            row["cornering_stiffness"] = stiffness_by_friction(lat, val.truth["mu_min"])
+            if "steering_lag_w" in m.meta:
+                row["steering_lag_w"] = m.meta["steering_lag_w"]
+            latent_rows.append(row)
+            if len(latent_rows) == 1:
+                _figures_of_first_dpm(m, lat, val, val_eps, out_dir)
+        results["models"].append(row)
+    for k in kinds:
+        results["test"][k] = _aggregate(per_seed[k]["test"])
+        results["validation"][k] = _aggregate(per_seed[k]["validation"])
+        ol = np.stack(open_loop[k])                       # (seeds, steps, 3)
+        results["open_loop"][k] = {f"{h:.0f}s": {s: float(ol[:, int(h * 10) - 1, i].mean()) for i, s in enumerate(STATES)}
+                                   for h in (1.0, 2.0, 3.0)}
+        open_loop[k] = ol.mean(axis=0)
+    for axle in ("front", "rear"):
+        if latent_rows:
+            n = mean_std([r["latent_fy"][axle]["nrmse"] for r in latent_rows])
+            r2 = mean_std([r["latent_fy"][axle]["r2"] for r in latent_rows])
+            results["latent_fy"][axle] = {"nrmse": n["mean"], "r2": r2["mean"], "nrmse_std": n["std"],
+                                          "r2_std": r2["std"]}
+    if latent_rows:
+        results["cornering_stiffness"] = {
+            key: mean_std([r["cornering_stiffness"][key] for r in latent_rows])["mean"]
+            for key in ("low_mu_cornering_median", "dry_median", "ratio")}
+    if "ffnn" in kinds and "dpm" in kinds:
+        results["ratio_ffnn_over_dpm"] = {
+            split: {s: results[split]["ffnn"][s]["rmse"] / results[split]["dpm"][s]["rmse"] for s in STATES}
+            for split in ("test", "validation")}
+    results["samples"] = {"train": len(data.train), "test": len(data.test), "validation": len(val)}
+    results["stale_models"] = stale
+    results.update(provenance or {})
+    logs = [m.path.with_suffix(".json") for m in models if m.path.with_suffix(".json").is_file()]
+    if logs:
+        plots.plot_learning_curves(logs, out_dir / "learning_curves.png")
+    plots.plot_open_loop(np.arange(1, HORIZON_STEPS + 1) * settings.dt, open_loop, out_dir / "open_loop.png")
+    (out_dir / "results.json").write_text(json.dumps(results, indent=1))
+    write_readme(results, out_dir)
+    return results
+
+
+def _figures_of_first_dpm(m: LoadedModel, lat: dict, val: SplitArrays, val_eps, out_dir: Path) -> None:
+    """Figs. 7 and 8 for the first validation episode, from the first DPM seed."""
+    from dpm_ros.evaluation import plots
+
+    first = val.episode == val.episode[0]
+    ep = val_eps[int(val.episode[0])]
+    t = (ep.t_ns[val.row[first]] - ep.t_ns[0]) * 1e-9
+    plots.plot_latent_forces(t, {"front": val.truth["fy_front"][first], "rear": val.truth["fy_rear"][first]},
+                             {"front": lat["fy_front"][first], "rear": lat["fy_rear"][first]},
+                             out_dir / "latent_forces.png", title=f"latent Fy vs ground truth — {ep.name} (seed {m.seed})")
+    plots.plot_cornering_stiffness(t, lat["c_alpha_rear"][first], val.truth["mu_min"][first],
+                                   lat["alpha_rear"][first], m.model.config.c_alpha_threshold,
+                                   out_dir / "cornering_stiffness.png")

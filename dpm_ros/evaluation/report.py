@@ -1,0 +1,70 @@
+"""``results/estimation/README.md`` from ``results.json``: the paper's tables in Markdown."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from dpm_ros.evaluation.metrics import STATES
+
+NAMES = {"ffnn": "FF-NN", "dpm": "DPM"}
+UNITS = {"vx": "m/s", "vy": "m/s", "r": "rad/s"}
+
+
+def _table(block: dict) -> list[str]:
+    lines = ["| model | " + " | ".join(f"{s} RMSE | {s} E_max" for s in STATES) + " |",
+             "|---|" + "---|---|" * len(STATES)]
+    for kind, per_state in block.items():
+        cells = []
+        for s in STATES:
+            v = per_state[s]
+            cells.append(f"{v['rmse']:.4f} ± {v['rmse_std']:.4f}")
+            cells.append(f"{v['emax']:.3f} ± {v['emax_std']:.3f}")
+        lines.append(f"| {NAMES.get(kind, kind)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_readme(results: dict, out_dir: Path) -> Path:
+    """Write the README of an estimation result folder; every number comes from ``results``."""
+    seeds = sorted({m["seed"] for m in results["models"]})
+    L = ["# Estimation results (paper Tables II/III, Figs. 6-8)", "",
+         "Produced by the command below; `results.json` holds every number here and per-seed values.",
+         "Do not edit by hand: rerun the command.", "",
+         "```", results.get("command", "?"), "```", "",
+         f"git: `{results.get('git', '?')}` · seeds {seeds} (mean ± std over seeds) · samples: "
+         f"train {results['samples']['train']}, test {results['samples']['test']}, validation "
+         f"{results['samples']['validation']} (10 Hz). Errors are of the one-step residual x(t+1) − x(t) "
+         f"in {', '.join(f'{s} [{u}]' for s, u in UNITS.items())}.", ""]
+    if results.get("stale_models"):
+        L += [f"**Warning:** trained on different data than `--test` gives: {results['stale_models']}", ""]
+    L += ["## Test split (Table II)", "", *_table(results["test"]), "",
+          "## Unseen-friction validation drive (Table III)", "", *_table(results["validation"]), ""]
+    if "ratio_ffnn_over_dpm" in results:
+        r = results["ratio_ffnn_over_dpm"]
+        L += ["FF-NN RMSE / DPM RMSE (>1: DPM better): " + "; ".join(
+            f"{split} " + ", ".join(f"{s} {r[split][s]:.2f}×" for s in STATES) for split in ("test", "validation")), ""]
+    if results.get("latent_fy"):
+        L += ["## Latent lateral tire forces vs ground truth (validation, Fig. 7)", "",
+              "The DPM never saw a force label; nRMSE is the RMSE over the ground truth's range.", "",
+              "| axle | nRMSE | R² |", "|---|---|---|"]
+        for axle, v in results["latent_fy"].items():
+            L.append(f"| {axle} | {100 * v['nrmse']:.1f} % ± {100 * v['nrmse_std']:.1f} | {v['r2']:.3f} ± {v['r2_std']:.3f} |")
+        L += ["", "![latent forces](latent_forces.png)", ""]
+    if results.get("cornering_stiffness"):
+        c = results["cornering_stiffness"]
+        L += ["## Rear cornering stiffness (Fig. 8)", "",
+              f"Median estimate while cornering on corners with μ ≤ 0.6: {c['low_mu_cornering_median']:.0f} N/rad; "
+              f"on μ = 1.0 road: {c['dry_median']:.0f} N/rad (ratio {c['ratio']:.2f}).", "",
+              "![cornering stiffness](cornering_stiffness.png)", ""]
+    L += ["## Open-loop prediction over a 3 s horizon", "",
+          "Fed their own predictions and the recorded actions (what SMPPI relies on); RMSE of the state.", "",
+          "| model | horizon | vx [m/s] | vy [m/s] | r [rad/s] |", "|---|---|---|---|---|"]
+    for kind, by_h in results["open_loop"].items():
+        for h, v in by_h.items():
+            L.append(f"| {NAMES.get(kind, kind)} | {h} | {v['vx']:.3f} | {v['vy']:.3f} | {v['r']:.3f} |")
+    L += ["", "![open loop](open_loop.png)", "", "## Learning curves (Fig. 6)", "",
+          "![learning curves](learning_curves.png)", ""]
+    if results.get("notes"):
+        L += ["## Notes", "", results["notes"], ""]
+    path = Path(out_dir) / "README.md"
+    path.write_text("\n".join(L))
+    return path
