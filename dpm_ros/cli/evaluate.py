@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     from dpm_ros.evaluation.estimation import evaluate
     from dpm_ros.provenance import command_line, git_commit
 
-    prov = {"command": command_line(), "git": git_commit()}
+    prov = {"command": command_line(args.argv), "git": git_commit()}
     if args.notes:
         prov["notes"] = args.notes.read_text()
     cache = str(args.cache_dir) if args.cache_dir and str(args.cache_dir) else None

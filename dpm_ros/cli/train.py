@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     single = len(runs) == 1 and args.out.suffix == ".pt"
     folder = args.out.parent if single else args.out
     folder.mkdir(parents=True, exist_ok=True)
-    prov = {"command": command_line(), "git": git_commit(), "data": str(args.data)}
+    prov = {"command": command_line(args.argv), "git": git_commit(), "data": str(args.data)}
     logs = []
     for kind, seed in runs:
         out = args.out if single else folder / f"{kind}_seed{seed}.pt"

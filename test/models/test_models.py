@@ -159,3 +159,53 @@ def test_runs_on_cuda():
     m = build_model(ModelConfig(kind="dpm", vehicle=VEH)).cuda()
     out = m(history(32).float().cuda())
     assert out.device.type == "cuda" and torch.isfinite(out).all()
+
+
+def test_substeps_integrate_the_bicycle_layer_and_latent_is_at_x_t():
+    h = history(32)
+    h[:, 0, 3] = torch.linspace(-0.2, 0.2, 32, dtype=torch.float64)
+    one = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, substeps=1)).double()
+    many = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, substeps=5)).double()
+    many.load_state_dict(one.state_dict())
+    res1, lat1 = one.forward_latent(h)
+    res5, lat5 = many.forward_latent(h)
+    torch.testing.assert_close(lat1.fy_front, lat5.fy_front)   # read-out at the state x_t either way
+    # hand-rolled 5 Euler steps of the same physics with the same coefficients
+    c = lat1.coefficients
+    vx, vy, r = h[:, 0, 0], h[:, 0, 1], h[:, 0, 2]
+    d = h[:, 0, 3]
+    for _ in range(5):
+        af, ar = slip_angles(vx, vy, r, d, VEH.lf, VEH.lr, 1.0)
+        xd = bicycle(vx, vy, r, d, c[:, 0], pacejka(af, c[:, 1], c[:, 2], c[:, 3], c[:, 4], VEH.fz_front),
+                     pacejka(ar, c[:, 5], c[:, 6], c[:, 7], c[:, 8], VEH.fz_rear), VEH.mass, VEH.yaw_inertia,
+                     VEH.lf, VEH.lr)
+        vx, vy, r = vx + 0.02 * xd[:, 0], vy + 0.02 * xd[:, 1], r + 0.02 * xd[:, 2]
+    torch.testing.assert_close(res5, torch.stack((vx, vy, r), -1) - h[:, 0, :3])
+    assert not torch.allclose(res1, res5)
+
+
+def test_learned_steering_lag_blends_delta_t_and_delta_t_minus_1():
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, steering="learned_lag")).double()
+    h = history(8)
+    h[:, 0, 3], h[:, 1, 3] = 0.2, 0.0
+    with torch.no_grad():
+        m.lag_logit.fill_(0.0)
+        torch.testing.assert_close(m.steering_angle(h), torch.full((8,), 0.1, dtype=torch.float64))
+        m.lag_logit.fill_(-50.0)           # w → 0: the paper's δ_t
+        torch.testing.assert_close(m.steering_angle(h), h[:, 0, 3])
+        m.lag_logit.fill_(0.0)
+    m(h).pow(2).sum().backward()
+    assert m.lag_logit.grad is not None and m.lag_logit.grad.abs() > 0
+    with pytest.raises(ValueError, match="history"):
+        ModelConfig(kind="dpm", vehicle=VEH, steering="learned_lag", history=1)
+    with pytest.raises(ValueError, match="steering"):
+        ModelConfig(kind="dpm", vehicle=VEH, steering="applied")
+    with pytest.raises(ValueError, match="substeps"):
+        ModelConfig(kind="dpm", vehicle=VEH, substeps=0)
+
+
+def test_meta_with_non_json_values_still_loads_weights_only(tmp_path):
+    m = build_model(ModelConfig(kind="ffnn", vehicle=VEH, hidden=(8, 8, 8)))
+    path = save_model(m, tmp_path / "m.pt", meta={"torch": torch.__version__, "n": np.int64(3), "p": tmp_path})
+    _, meta = load_model(path)
+    assert meta == {"torch": str(torch.__version__), "n": "3", "p": str(tmp_path)}
