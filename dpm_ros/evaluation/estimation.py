@@ -125,8 +125,9 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
             row["latent_fy"] = {"front": nrmse_r2(lat["fy_front"], val.truth["fy_front"]),
                                 "rear": nrmse_r2(lat["fy_rear"], val.truth["fy_rear"])}
             row["cornering_stiffness"] = stiffness_by_friction(lat, val.truth["mu_min"])
-            if "steering_lag_w" in m.meta:
-                row["steering_lag_w"] = m.meta["steering_lag_w"]
+            for key in ("steering_tau_s", "relaxation_length_m"):
+                if key in m.meta:
+                    row[key] = m.meta[key]
             latent_rows.append(row)
             if len(latent_rows) == 1:
                 _figures_of_first_dpm(m, lat, val, val_eps, out_dir)

@@ -53,6 +53,11 @@ class ModelConfig:
     steps over ``dt`` with the network's coefficients held and the slip angles re-evaluated: at
     low speed the lateral dynamics are faster than 1/dt and a single step overshoots.
 
+    ``relaxation`` makes the Pacejka layer see a transient slip angle instead of eq. (1)'s
+    kinematic one: α̇ = (vx/σ)(α_kin − α) per axle (the single-contact-point transient tire of
+    Pacejka, *Tire and Vehicle Dynamics*, ch. 7), σ a learned relaxation length.  Its value at t is
+    filtered from the kinematic slip of the H history steps, and it keeps evolving over the sub-steps.
+
     ``hidden`` are the widths of the three hidden layers (the paper's four fully connected layers
     are three hidden + the output layer).  ``physics_guard`` bounds the DPM's Pacejka coefficients
     to physical ranges; off, they are unbounded affine maps of the last layer.
@@ -69,6 +74,7 @@ class ModelConfig:
     stiffness_slip_min: float = 0.005          # [rad] below |α| the analytic stiffness B·C·D·Fz is used
     steering: str = "command"                  # δ in the physics layers: see STEERING_MODES
     substeps: int = 1                          # Euler sub-steps of the bicycle layer over dt (paper: 1)
+    relaxation: bool = False                   # transient slip with a learned relaxation length per axle
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -82,8 +88,8 @@ class ModelConfig:
             raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
-        if self.steering == "learned_lag" and self.history < 2:
-            raise ValueError("steering 'learned_lag' needs a history of at least 2 steps")
+        if (self.steering == "learned_lag" or self.relaxation) and self.history < 2:
+            raise ValueError("steering 'learned_lag' and relaxation need a history of at least 2 steps")
         for k in ("dt", "low_speed", "c_alpha_threshold", "stiffness_slip_min"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):

@@ -8,6 +8,7 @@ the same centre.  :meth:`forward_latent` also returns the latent forces and the 
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import torch
@@ -49,15 +50,59 @@ class DeepPacejkaModel(nn.Module):
         self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
         self.trunk = Trunk(config.input_size, config.hidden, len(COEFFICIENTS))
         if config.steering == "learned_lag":
-            # w = sigmoid(lag_logit) starts at 0.5: half a period of delay
-            self.lag_logit = nn.Parameter(torch.zeros(()))
+            # steering actuator time constant τ = exp(log_tau) [s], starts at 0.05 s (a typical EPS)
+            self.log_tau = nn.Parameter(torch.tensor(math.log(0.05)))
+        if config.relaxation:
+            # relaxation lengths σ_f, σ_r [m] = exp(log_sigma), start at 0.5 m (passenger tire)
+            self.log_sigma = nn.Parameter(torch.full((2,), math.log(0.5)))
 
-    def steering_angle(self, history: torch.Tensor) -> torch.Tensor:
-        """δ the physics layers use (N,): the command δ_t, or δ_t lagged toward δ_{t−1}."""
-        delta = history[:, 0, 3]
-        if self.config.steering == "command":
+    def relaxation_lengths(self) -> torch.Tensor:
+        """(σ_front, σ_rear) [m] of the transient slip (relaxation on)."""
+        return torch.exp(self.log_sigma).clamp(0.02, 5.0)
+
+    def steering_time_constant(self) -> torch.Tensor:
+        """τ [s] of the first-order steering lag (steering 'learned_lag')."""
+        return torch.exp(self.log_tau).clamp(1e-3, 1.0)
+
+    def steering_angle(self, history: torch.Tensor, step: int = 0, frac: float = 0.5) -> torch.Tensor:
+        """δ (N,) at ``frac``·dt after the command of history ``step`` was issued.
+
+        'command': that command itself (the paper).  'learned_lag': a first-order actuator that was
+        at the previous command when the new one came, δ_j + (δ_{j+1} − δ_j)·exp(−frac·dt/τ).
+        """
+        delta = history[:, step, 3]
+        if self.config.steering == "command" or step + 1 >= history.shape[1]:
             return delta
-        return delta - torch.sigmoid(self.lag_logit) * (delta - history[:, 1, 3])
+        keep = torch.exp(-frac * self.config.dt / self.steering_time_constant())
+        return delta + keep * (history[:, step + 1, 3] - delta)
+
+    def _relax(self, alpha: torch.Tensor, alpha_kin: torch.Tensor, vx: torch.Tensor, sigma: torch.Tensor,
+               dt: float) -> torch.Tensor:
+        """Exact step of α̇ = (vx/σ)(α_kin − α) over ``dt`` with α_kin held (stable for any dt)."""
+        a = torch.exp(-torch.clamp(vx, min=self.config.low_speed) * dt / sigma)
+        return a * alpha + (1.0 - a) * alpha_kin
+
+    def _transient_slip_at_t(self, history: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(α_f, α_r) at t, filtered from the kinematic slip over the history, oldest to newest.
+
+        Over the interval [t−j−1, t−j] the steering is the one commanded at its start (history step
+        j+1) and the state moves from x_{j+1} to x_j; the filter input is the midpoint slip.
+        """
+        cfg, veh = self.config, self.config.vehicle
+        sig = self.relaxation_lengths()
+        last = history.shape[1] - 1
+        x = history[:, last]
+        a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], self.steering_angle(history, last), veh.lf, veh.lr,
+                               cfg.low_speed)
+        for j in range(last - 1, -1, -1):
+            d = self.steering_angle(history, j + 1)
+            x0, x1 = history[:, j + 1], history[:, j]
+            k0 = slip_angles(x0[:, 0], x0[:, 1], x0[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
+            k1 = slip_angles(x1[:, 0], x1[:, 1], x1[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
+            vx = 0.5 * (x0[:, 0] + x1[:, 0])
+            a_f = self._relax(a_f, 0.5 * (k0[0] + k1[0]), vx, sig[0], cfg.dt)
+            a_r = self._relax(a_r, 0.5 * (k0[1] + k1[1]), vx, sig[1], cfg.dt)
+        return a_f, a_r
 
     def coefficients(self, z: torch.Tensor) -> torch.Tensor:
         """Map the last layer z4 (N, 9) to [Fx [N], Bf, Cf, Df, Ef, Br, Cr, Dr, Er]."""
@@ -81,13 +126,20 @@ class DeepPacejkaModel(nn.Module):
         cfg, veh = self.config, self.config.vehicle
         x = history[:, 0]
         vx0, vy0, r0 = x[:, 0], x[:, 1], x[:, 2]
-        delta = self.steering_angle(history)
         fx, bf, cf, df, ef, br, cr, dr, er = coeffs.unbind(dim=-1)
         h = cfg.dt / cfg.substeps
         vx, vy, r = vx0, vy0, r0
         latent = None
-        for _ in range(cfg.substeps):
-            a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+        if cfg.relaxation:
+            sig = self.relaxation_lengths()
+            a_f, a_r = self._transient_slip_at_t(history)
+        for i in range(cfg.substeps):
+            delta = self.steering_angle(history, 0, (i + 0.5) / cfg.substeps)
+            if not cfg.relaxation:
+                a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+            elif i > 0:
+                k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+                a_f, a_r = self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h)
             fy_f = pacejka(a_f, bf, cf, df, ef, veh.fz_front)
             fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
             if latent is None:

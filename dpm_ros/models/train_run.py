@@ -30,8 +30,10 @@ def run_training(kind: str, seed: int, data: TrainTestData, cfg: TrainingConfig,
             "data_hash": data.content_hash, "train": asdict(settings), "best_epoch": res.best_epoch,
             "test_rmse": best.get("test_rmse"), "seconds": round(res.seconds, 1),
             "torch": str(torch.__version__), "machine": platform.processor() or platform.machine()}
-    if hasattr(res.model, "lag_logit"):
-        meta["steering_lag_w"] = float(torch.sigmoid(res.model.lag_logit.detach()))
+    if hasattr(res.model, "log_tau"):
+        meta["steering_tau_s"] = float(res.model.steering_time_constant().detach())
+    if hasattr(res.model, "log_sigma"):
+        meta["relaxation_length_m"] = [float(v) for v in res.model.relaxation_lengths().detach()]
     save_model(res.model.cpu(), out, meta)
     log = {**meta, "curve": res.curve}
     out.with_suffix(".json").write_text(json.dumps(log, indent=1))

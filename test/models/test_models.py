@@ -184,24 +184,49 @@ def test_substeps_integrate_the_bicycle_layer_and_latent_is_at_x_t():
     assert not torch.allclose(res1, res5)
 
 
-def test_learned_steering_lag_blends_delta_t_and_delta_t_minus_1():
+def test_learned_steering_lag_is_a_first_order_actuator():
     m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, steering="learned_lag")).double()
     h = history(8)
     h[:, 0, 3], h[:, 1, 3] = 0.2, 0.0
     with torch.no_grad():
-        m.lag_logit.fill_(0.0)
-        torch.testing.assert_close(m.steering_angle(h), torch.full((8,), 0.1, dtype=torch.float64))
-        m.lag_logit.fill_(-50.0)           # w → 0: the paper's δ_t
-        torch.testing.assert_close(m.steering_angle(h), h[:, 0, 3])
-        m.lag_logit.fill_(0.0)
+        m.log_tau.fill_(math.log(0.05))
+        # half a period (0.05 s) after a step from 0 to 0.2 with τ = 0.05 s: 0.2·(1 − e^−1)
+        torch.testing.assert_close(m.steering_angle(h, 0, 0.5),
+                                   torch.full((8,), 0.2 * (1 - math.exp(-1.0)), dtype=torch.float64))
+        m.log_tau.fill_(math.log(1e-3))        # no lag: the paper's δ_t
+        torch.testing.assert_close(m.steering_angle(h, 0, 0.5), h[:, 0, 3], atol=1e-12, rtol=0)
+        m.log_tau.fill_(math.log(0.05))
+    h[:, 0, 3] = torch.linspace(-0.2, 0.2, 8, dtype=torch.float64)
     m(h).pow(2).sum().backward()
-    assert m.lag_logit.grad is not None and m.lag_logit.grad.abs() > 0
+    assert m.log_tau.grad is not None and m.log_tau.grad.abs() > 0
     with pytest.raises(ValueError, match="history"):
         ModelConfig(kind="dpm", vehicle=VEH, steering="learned_lag", history=1)
     with pytest.raises(ValueError, match="steering"):
         ModelConfig(kind="dpm", vehicle=VEH, steering="applied")
     with pytest.raises(ValueError, match="substeps"):
         ModelConfig(kind="dpm", vehicle=VEH, substeps=0)
+
+
+def test_relaxation_is_kinematic_in_steady_state_and_lags_a_step():
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, relaxation=True, substeps=2)).double()
+    steady = torch.zeros(3, 4, 5, dtype=torch.float64)
+    steady[:, :, 0], steady[:, :, 1], steady[:, :, 2], steady[:, :, 3] = 8.0, 0.2, 0.1, 0.05
+    a_f, a_r = m._transient_slip_at_t(steady)
+    k_f, k_r = slip_angles(steady[:, 0, 0], steady[:, 0, 1], steady[:, 0, 2], steady[:, 0, 3], VEH.lf, VEH.lr, 1.0)
+    torch.testing.assert_close(a_f, k_f)
+    torch.testing.assert_close(a_r, k_r)
+    step = steady.clone()
+    step[:, 1:, 3] = 0.0                        # steering stepped 0 → 0.05 one period ago
+    step[:, 1:, 1:3] = 0.0
+    with torch.no_grad():
+        m.log_sigma.fill_(math.log(4.0))       # long relaxation: the front slip has barely moved
+        slow, _ = m._transient_slip_at_t(step)
+        m.log_sigma.fill_(math.log(0.05))      # short: nearly the new kinematic slip
+        fast, _ = m._transient_slip_at_t(step)
+    assert torch.all(slow.abs() < fast.abs())
+    m.log_sigma.data.fill_(math.log(0.5))
+    m(history(8)).pow(2).sum().backward()
+    assert m.log_sigma.grad is not None and torch.all(m.log_sigma.grad.abs() > 0)
 
 
 def test_meta_with_non_json_values_still_loads_weights_only(tmp_path):
