@@ -10,17 +10,18 @@ dataset:
 model:
   hidden: [64, 64, 64]   # three ReLU hidden layers + the output layer = four FC layers
 train:
-  epochs: 300
-  batch_size: 256
+  epochs: 400
+  batch_size: 512
   lr: 0.001
   weight_decay: 0.0
-  patience: 30            # early stopping on the test split (paper IV-B)
-  lr_decay_patience: 10   # ReduceLROnPlateau on the test score
+  patience: 20            # early stopping on the test split (paper IV-B)
+  lr_decay_patience: 8    # ReduceLROnPlateau on the test score
   lr_decay: 0.5
 seeds: [0, 1, 2]
 dpm:
   physics_guard: true     # coefficients bounded to physical ranges (false: unbounded affine map)
-  steering: learned_lag   # "command" = the paper's δ_t; "learned_lag" = δ_t lagged toward δ_{t-1} by a learned w
+  steering: learned_lag   # "command" = the paper's δ_t; "learned_lag" = first-order steering actuator, learned τ
   substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)
+  relaxation: true        # transient tire slip with learned relaxation lengths (paper: false)
   low_speed: 1.0          # [m/s] vx floor in the slip angles
   c_alpha_threshold: 60000.0  # [N/rad] C_α,th of ΔCα (paper eq. 10)

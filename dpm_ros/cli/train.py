@@ -39,6 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-physics-guard", action="store_true", help="DPM: unbounded Pacejka coefficients")
     p.add_argument("--steering", choices=("command", "learned_lag"), default=None, help="DPM: δ of the physics layers")
     p.add_argument("--substeps", type=int, default=None, help="DPM: Euler sub-steps of the bicycle layer")
+    p.add_argument("--relaxation", choices=("on", "off"), default=None, help="DPM: transient tire slip")
+    p.add_argument("--label", default=None,
+                   help="name of this variant in file names and results (default: the model kind)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--cache-dir", type=Path, default=Path(".cache/datasets"),
@@ -56,6 +59,8 @@ def _apply_overrides(cfg, args):
         dpm["steering"] = args.steering
     if args.substeps is not None:
         dpm["substeps"] = args.substeps
+    if args.relaxation is not None:
+        dpm["relaxation"] = args.relaxation == "on"
     if args.epochs is not None:
         train = replace(train, epochs=args.epochs)
     return replace(cfg, model=model, dpm=dpm, train=train)
@@ -82,11 +87,14 @@ def run(args: argparse.Namespace) -> int:
     single = len(runs) == 1 and args.out.suffix == ".pt"
     folder = args.out.parent if single else args.out
     folder.mkdir(parents=True, exist_ok=True)
+    if args.label and len(args.model) > 1:
+        raise ValueError("--label names one model kind; train the kinds separately")
     prov = {"command": command_line(args.argv), "git": git_commit(), "data": str(args.data)}
     logs = []
     for kind, seed in runs:
-        out = args.out if single else folder / f"{kind}_seed{seed}.pt"
-        res = run_training(kind, seed, data, cfg, vehicle, out, prov, threads=args.threads, device=args.device)
+        label = args.label or kind
+        out = args.out if single else folder / f"{label}_seed{seed}.pt"
+        res = run_training(kind, seed, data, cfg, vehicle, out, {**prov, "label": label}, threads=args.threads, device=args.device)
         best = res.curve[res.best_epoch]["test_rmse"]
         print(f"train: {out}  best epoch {res.best_epoch}  test RMSE vx {best['vx']:.4f} vy {best['vy']:.4f} "
               f"r {best['r']:.4f}  ({res.seconds:.0f} s)")

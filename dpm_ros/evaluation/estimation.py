@@ -21,8 +21,7 @@ from dpm_ros.evaluation.rollout import open_loop_errors
 from dpm_ros.models.io import load_model
 
 HORIZON_STEPS = 30          # 3 s at 0.1 s
-LOW_MU = 0.6                # corners at or below this μ count as "low friction" for the stiffness check
-SLIP_MIN = 0.01             # [rad] |α_r| above which the stiffness estimate is a secant, not the initial slope
+LOW_MU = 0.55               # corners at or below this μ count as "low friction" for the stiffness check
 
 
 @dataclass
@@ -33,9 +32,12 @@ class LoadedModel:
     kind: str = field(init=False)
     seed: int = field(init=False)
 
+    label: str = field(init=False)
+
     def __post_init__(self) -> None:
         self.kind = self.model.config.kind
         self.seed = int(self.meta.get("seed", -1))
+        self.label = str(self.meta.get("label", self.kind))
 
 
 def predict(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> np.ndarray:
@@ -58,19 +60,36 @@ def latent(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> d
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
-def stiffness_by_friction(lat: dict[str, np.ndarray], mu: np.ndarray) -> dict[str, float]:
-    """Median rear-stiffness estimate when cornering (|α_r| > SLIP_MIN) on low-μ corners and on μ = 1.
+def stiffness_by_friction(lat: dict[str, np.ndarray], mu: np.ndarray, episode: np.ndarray | None = None) -> dict:
+    """Does the rear-stiffness estimate drop on low-μ corners and recover on dry road (paper Fig. 8)?
 
-    The paper's claim (Fig. 8): the estimate drops on slippery corners and recovers on dry road.
+    For every stretch of samples on μ ≤ LOW_MU: its 10th-percentile estimate (``low_p10``), and the
+    median over the dry (μ ≥ 0.99) stretch that follows it (``after``); both against the median over
+    all dry samples (``dry_median``).  ``drop`` = worst low_p10 / dry_median, ``recovery`` = the
+    lowest after / dry_median.
     """
-    cornering = np.abs(lat["alpha_rear"]) > SLIP_MIN
-    low = cornering & (mu <= LOW_MU + 1e-9)
+    c = lat["c_alpha_rear"]
+    episode = np.zeros(len(mu), dtype=np.int64) if episode is None else episode
     dry = mu >= 0.99
-    out = {"low_mu_cornering_median": float(np.median(lat["c_alpha_rear"][low])) if low.any() else float("nan"),
-           "dry_median": float(np.median(lat["c_alpha_rear"][dry])) if dry.any() else float("nan"),
-           "low_mu_cornering_samples": int(low.sum()), "dry_samples": int(dry.sum())}
-    out["ratio"] = out["low_mu_cornering_median"] / out["dry_median"] if out["dry_median"] else float("nan")
-    return out
+    dry_median = float(np.median(c[dry])) if dry.any() else float("nan")
+    low = mu <= LOW_MU + 1e-9
+    # label contiguous stretches of the same kind (low / dry / other) within an episode
+    kind = np.where(low, 1, np.where(dry, 2, 0))
+    starts = np.flatnonzero(np.r_[True, (kind[1:] != kind[:-1]) | (episode[1:] != episode[:-1])])
+    ends = np.r_[starts[1:], len(mu)]
+    patches = []
+    for i, (a, b) in enumerate(zip(starts, ends)):
+        if kind[a] != 1 or b - a < 5:
+            continue
+        patch = {"mu": float(np.median(mu[a:b])), "low_p10": float(np.percentile(c[a:b], 10)), "after": None}
+        if i + 1 < len(starts) and kind[starts[i + 1]] == 2 and episode[starts[i + 1]] == episode[a]:
+            patch["after"] = float(np.median(c[starts[i + 1]:ends[i + 1]]))
+        patches.append(patch)
+    drops = [p["low_p10"] / dry_median for p in patches]
+    recov = [p["after"] / dry_median for p in patches if p["after"] is not None]
+    return {"dry_median": dry_median, "patches": patches,
+            "drop": float(max(drops)) if drops else float("nan"),
+            "recovery": float(min(recov)) if recov else float("nan")}
 
 
 def _aggregate(per_seed: list[dict]) -> dict:
@@ -95,7 +114,7 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
     models = [LoadedModel(Path(p), *load_model(p)) for p in model_paths]
     if not models:
         raise ValueError("no models to evaluate")
-    kinds = sorted({m.kind for m in models}, key=lambda k: ("ffnn", "dpm").index(k))
+    kinds = sorted({m.label for m in models}, key=lambda k: (("ffnn", "dpm").index(k) if k in ("ffnn", "dpm") else 2, k))
     settings_of = {json.dumps(m.meta.get("dataset", {}), sort_keys=True) for m in models}
     if len(settings_of) != 1:
         raise ValueError("the models were trained with different dataset settings; evaluate them separately")
@@ -114,20 +133,21 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
     for m in models:
         te = rmse_emax(predict(m.model, data.test), data.test.target)
         va = rmse_emax(predict(m.model, val), val.target)
-        per_seed[m.kind]["test"].append(te)
-        per_seed[m.kind]["validation"].append(va)
+        per_seed[m.label]["test"].append(te)
+        per_seed[m.label]["validation"].append(va)
         ol = open_loop_errors(m.model, val, steps=HORIZON_STEPS)
-        open_loop.setdefault(m.kind, []).append(ol)
-        row = {"path": str(m.path), "kind": m.kind, "seed": m.seed, "best_epoch": m.meta.get("best_epoch"),
+        open_loop.setdefault(m.label, []).append(ol)
+        row = {"path": str(m.path), "kind": m.kind, "label": m.label, "config": m.model.config.to_dict(), "seed": m.seed, "best_epoch": m.meta.get("best_epoch"),
                "train_seconds": m.meta.get("seconds"), "test": te, "validation": va}
         if m.kind == "dpm":
             lat = latent(m.model, val)
             row["latent_fy"] = {"front": nrmse_r2(lat["fy_front"], val.truth["fy_front"]),
                                 "rear": nrmse_r2(lat["fy_rear"], val.truth["fy_rear"])}
-            row["cornering_stiffness"] = stiffness_by_friction(lat, val.truth["mu_min"])
+            row["cornering_stiffness"] = stiffness_by_friction(lat, val.truth["mu_min"], val.episode)
             for key in ("steering_tau_s", "relaxation_length_m"):
                 if key in m.meta:
                     row[key] = m.meta[key]
+        if m.label == "dpm":
             latent_rows.append(row)
             if len(latent_rows) == 1:
                 _figures_of_first_dpm(m, lat, val, val_eps, out_dir)
@@ -148,7 +168,7 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
     if latent_rows:
         results["cornering_stiffness"] = {
             key: mean_std([r["cornering_stiffness"][key] for r in latent_rows])["mean"]
-            for key in ("low_mu_cornering_median", "dry_median", "ratio")}
+            for key in ("dry_median", "drop", "recovery")}
     if "ffnn" in kinds and "dpm" in kinds:
         results["ratio_ffnn_over_dpm"] = {
             split: {s: results[split]["ffnn"][s]["rmse"] / results[split]["dpm"][s]["rmse"] for s in STATES}

@@ -52,8 +52,9 @@ def write_readme(results: dict, out_dir: Path) -> Path:
     if results.get("cornering_stiffness"):
         c = results["cornering_stiffness"]
         L += ["## Rear cornering stiffness (Fig. 8)", "",
-              f"Median estimate while cornering on corners with μ ≤ 0.6: {c['low_mu_cornering_median']:.0f} N/rad; "
-              f"on μ = 1.0 road: {c['dry_median']:.0f} N/rad (ratio {c['ratio']:.2f}).", "",
+              f"Median estimate on μ = 1.0 road: {c['dry_median']:.0f} N/rad. On every corner with μ ≤ 0.55 the "
+              f"10th-percentile estimate falls to at most {c['drop']:.2f}× that, and on the dry road after each "
+              f"such corner it is back to at least {c['recovery']:.2f}× (means over seeds).", "",
               "![cornering stiffness](cornering_stiffness.png)", ""]
     L += ["## Open-loop prediction over a 3 s horizon", "",
           "Fed their own predictions and the recorded actions (what SMPPI relies on); RMSE of the state.", "",

@@ -38,6 +38,15 @@ def test_train_writes_models_logs_and_curves(trained):
     assert (trained / "learning_curves.png").stat().st_size > 10_000
 
 
+def test_train_a_labelled_variant(tmp_path):
+    assert main(["train", "--model", "dpm", "--label", "dpm_paper", "--steering", "command", "--substeps", "1",
+                 "--relaxation", "off", "--data", str(SAMPLE), "--out", str(tmp_path), "--epochs", "1",
+                 "--cache-dir", ""]) == 0
+    model, meta = load_model(tmp_path / "dpm_paper_seed0.pt")
+    assert meta["label"] == "dpm_paper" and not model.config.relaxation and model.config.substeps == 1
+    assert main(["train", "--model", "ffnn,dpm", "--label", "x", "--data", str(SAMPLE), "--out", str(tmp_path)]) == 2
+
+
 def test_train_single_file_and_bad_settings(tmp_path, capsys):
     out = tmp_path / "m" / "dpm.pt"
     assert main(["train", "--model", "dpm", "--data", str(SAMPLE), "--out", str(out), "--epochs", "1",
