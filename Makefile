@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( ($$$$ % 100) + 100 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test bench clean data models
 
 $(STAMP): setup.py setup.cfg package.xml
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,23 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/dpm-ros bench sim
+
+# The estimation experiment (issue [C]): data, 3 seeds of FF-NN, DPM and the paper-faithful DPM,
+# evaluation into results/estimation/, and the seed-0 models shipped as the package defaults.
+RUNS := models/runs
+TRAIN := $(VENV)/bin/dpm-ros train --data bags/train --out $(RUNS) --seeds 0,1,2 --threads 1
+data: $(STAMP)
+	test -f bags/train/campaign.yaml || $(VENV)/bin/dpm-ros collect --out bags/train --minutes 70 --seed 0
+	test -f bags/validation/campaign.yaml || $(VENV)/bin/dpm-ros collect --validation --out bags/validation
+
+models: data
+	$(TRAIN) --model ffnn
+	$(TRAIN) --model dpm
+	$(TRAIN) --model dpm --label dpm_paper --steering command --substeps 1 --relaxation off
+	$(VENV)/bin/dpm-ros evaluate --models $(RUNS)/*.pt --test bags/train --validation bags/validation \
+		--out results/estimation --notes results/estimation/NOTES.md
+	cp $(RUNS)/ffnn_seed0.pt dpm_ros/models/default/ffnn.pt
+	cp $(RUNS)/dpm_seed0.pt dpm_ros/models/default/dpm.pt
 
 clean:
 	rm -rf $(VENV) build *.egg-info
