@@ -1,0 +1,108 @@
+"""Closed-loop drives in-process: simulator + PI + (estimator) + SMPPI controller, lockstep order.
+
+Per control step t_k: the simulator's state → the estimator's ΔCα from the history up to x_k →
+the controller's (δ, v_des) → the PI's pedals → one period.  The ROS graph in lockstep runs the
+same sequence over topics.  A run ends after ``laps`` laps or when the car leaves the track.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dpm_ros.experiments.drive_log import DriveLog
+from dpm_ros.experiments.scripted_drive import PiStep, log_row
+from dpm_ros.mppi.controller import DrivingController
+from dpm_ros.models.latent_estimator import LatentEstimator
+from dpm_ros.timebase import ns_to_sec, sec_to_ns
+from dpm_ros.track import Track
+from dpm_ros.vehicle import VehicleSimulator
+
+
+@dataclass
+class ClosedLoopResult:
+    log: DriveLog
+    laps_completed: int
+    left_track: bool
+    rmse: float                 # [m] lateral tracking error to the centre line (circle: |‖p‖ − R|)
+    mean_speed: float           # [m/s]
+    seconds_per_step: float
+    extra: dict = field(default_factory=dict)
+
+
+class LapCounter:
+    """Counts laps by unwrapped arc length along a closed track."""
+
+    def __init__(self, track: Track, x: float, y: float) -> None:
+        self.track = track
+        self.s0 = float(track.project(x, y)[0])
+        self.prev = self.s0
+        self.progress = 0.0
+
+    def update(self, x: float, y: float) -> float:
+        s = float(self.track.project(x, y)[0])
+        ds = s - self.prev
+        half = 0.5 * self.track.length
+        if ds < -half:
+            ds += self.track.length
+        elif ds > half:
+            ds -= self.track.length
+        self.progress += ds
+        self.prev = s
+        return self.progress / self.track.length
+
+
+def run_closed_loop(track: Track, controller: DrivingController, estimator: LatentEstimator | None,
+                    laps: int, max_time: float, params=None, gains=None, start_speed: float = 0.0,
+                    progress: bool = False) -> ClosedLoopResult:
+    import time
+
+    sim = VehicleSimulator(params, track, control_dt=0.1)
+    obs = sim.reset(vx=start_speed) if start_speed else sim.reset()
+    pi = PiStep(gains, 10.0)
+    log = DriveLog()
+    laps_counter = LapCounter(track, obs.x, obs.y)
+    n = int(round(max_time / 0.1))
+    steps = range(n)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(steps, desc=f"drive {track.name}", unit="step", leave=False)
+        steps = bar
+    left, lap = False, 0.0
+    dca, vrefs, t_ctrl = [], [], 0.0
+    for _ in steps:
+        ns = sec_to_ns(obs.t)
+        state, pose = (obs.vx, obs.vy, obs.r), (obs.x, obs.y, obs.yaw)
+        d_ca = None
+        if estimator is not None:
+            d_ca = estimator.update(ns, state).delta_c_alpha
+        t0 = time.perf_counter()
+        out = controller.step(ns, state, pose, delta_c_alpha=d_ca)
+        t_ctrl += time.perf_counter() - t0
+        if estimator is not None:
+            estimator.record_command(ns, state, (out.steer, out.v_des))
+        thr, brk = pi(ns, out.v_des, obs.vx)
+        log_row(log, ns_to_sec(ns), obs, out.steer, out.v_des, thr, brk)
+        dca.append(math.nan if d_ca is None else d_ca)
+        vrefs.append(out.v_ref)
+        obs = sim.step(out.steer, thr, brk)
+        lap = laps_counter.update(obs.x, obs.y)
+        if bool(track.is_outside(obs.x, obs.y)):
+            left = True
+            break
+        if lap >= laps:
+            break
+        if bar is not None:
+            bar.set_postfix(lap=f"{lap:.2f}", v=f"{obs.vx:.1f}")
+    x, y = log.column("x"), log.column("y")
+    err = np.abs(np.asarray(track.distance_to_centerline(x, y), dtype=np.float64))
+    vx = log.column("vx")
+    return ClosedLoopResult(log=log, laps_completed=int(math.floor(lap + 1e-9)), left_track=left,
+                            rmse=float(np.sqrt(np.mean(err ** 2))) if err.size else float("nan"),
+                            mean_speed=float(np.mean(vx)) if vx.size else 0.0,
+                            seconds_per_step=t_ctrl / max(1, len(vx)),
+                            extra={"delta_c_alpha": np.asarray(dca), "v_ref": np.asarray(vrefs)})

@@ -1,0 +1,47 @@
+"""The DPM estimator without ROS: history → latent forces, slip, stiffness and ΔCα per control step.
+
+At the state x_k the command that will answer it is not known yet; the window's newest action
+slot holds the last command u_{k−1} (:class:`~dpm_ros.control.history.StateHistory`).  The node and
+the in-process experiments call :meth:`update` the same way, so both publish the same numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from dpm_ros.control.history import StateHistory
+
+
+@dataclass
+class LatentEstimate:
+    fy_front: float
+    fy_rear: float
+    alpha_front: float
+    alpha_rear: float
+    c_alpha_rear: float
+    delta_c_alpha: float
+    history_full: bool
+
+
+class LatentEstimator:
+    def __init__(self, model: torch.nn.Module) -> None:
+        if getattr(getattr(model, "config", None), "kind", None) != "dpm":
+            raise ValueError("the latent estimator needs a DPM (its latent forces are the point)")
+        self.model = model.eval()
+        self.history = StateHistory(length=model.config.history, dt=model.config.dt)
+        self._dtype = next(model.parameters()).dtype
+
+    def record_command(self, stamp_ns: int, state, action) -> None:
+        """The command (δ, v_des) that answered the state at ``stamp_ns``."""
+        self.history.push(stamp_ns, state, action)
+
+    @torch.no_grad()
+    def update(self, stamp_ns: int, state) -> LatentEstimate:
+        window = torch.as_tensor(self.history.window(stamp_ns, state), dtype=self._dtype)[None]
+        _, lat = self.model.forward_latent(window)
+        return LatentEstimate(float(lat.fy_front[0]), float(lat.fy_rear[0]), float(lat.alpha_front[0]),
+                              float(lat.alpha_rear[0]), float(lat.c_alpha_rear[0]), float(lat.delta_c_alpha[0]),
+                              self.history.full and self.history.is_contiguous_with(stamp_ns))

@@ -1,0 +1,33 @@
+"""The paper's risk-aware reference speed (DPM-R): v_ref = v_max − w1·log(w2·ΔCα + w3), clamped."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RiskSpeedLaw:
+    """With the defaults, ΔCα = 0 gives v_max exactly (w3 = 1 makes the log vanish)."""
+
+    v_max: float = 11.11        # [m/s] 40 km/h
+    v_min: float = 3.0          # [m/s]
+    w1: float = 1.5             # [m/s]
+    w2: float = 1e-3            # [rad/N]
+    w3: float = 1.0
+
+    def __post_init__(self) -> None:
+        for k in ("v_max", "w1", "w2", "w3"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{k} must be > 0, got {v!r}")
+        if not (math.isfinite(self.v_min) and 0 <= self.v_min <= self.v_max):
+            raise ValueError(f"need 0 ≤ v_min ≤ v_max, got {self.v_min}, {self.v_max}")
+
+    def __call__(self, delta_c_alpha: float) -> float:
+        """v_ref [m/s] for a ΔCα [N/rad]; a non-finite or negative ΔCα counts as 0 (no evidence of risk)."""
+        d = float(delta_c_alpha)
+        if not math.isfinite(d) or d < 0:
+            d = 0.0
+        v = self.v_max - self.w1 * math.log(self.w2 * d + self.w3)
+        return min(self.v_max, max(self.v_min, v))

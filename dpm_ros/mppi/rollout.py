@@ -1,0 +1,63 @@
+"""Batched open-loop rollouts of a learned model for SMPPI, with the kinematic states integrated.
+
+The model maps a history window (N, H, 5), newest first, each step (vx, vy, r, δ, v_des), to the
+residual x_{t+1} − x_t.  Histories live in one preallocated buffer in *reverse* time order, so each
+step's window is a slice (a view) and nothing is concatenated inside the loop.  Pose (px, py, θ) is
+integrated from the predicted (vx, vy, r) with the trapezoidal rule in the world frame.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import torch
+
+Dynamics = Callable[[torch.Tensor], torch.Tensor]
+
+
+class Trajectories(NamedTuple):
+    """Predicted steps 1 … T of K rollouts; every field (K, T)."""
+
+    px: torch.Tensor
+    py: torch.Tensor
+    yaw: torch.Tensor
+    vx: torch.Tensor
+    vy: torch.Tensor
+    r: torch.Tensor
+
+    def stacked(self) -> torch.Tensor:
+        """(K, T, 6): px, py, yaw, vx, vy, r."""
+        return torch.stack(tuple(self), dim=-1)
+
+
+def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor,
+            dt: float) -> Trajectories:
+    """Roll ``actions`` (K, T, 2) out from ``history`` (H, 5) and ``pose`` (px, py, θ).
+
+    ``history[0]`` holds the current state x_t; its action slot is ignored and filled with each
+    rollout's first action (row k of a dataset: the state and the command that answers it).
+    """
+    k, t_len, _ = actions.shape
+    h = history.shape[0]
+    buf = torch.empty((k, t_len + h, 5), dtype=actions.dtype, device=actions.device)
+    buf[:, t_len:] = history.to(actions)                       # index t_len is x_t, larger = older
+    vx = torch.empty((k, t_len + 1), dtype=actions.dtype, device=actions.device)
+    vy, r = torch.empty_like(vx), torch.empty_like(vx)
+    vx[:, 0], vy[:, 0], r[:, 0] = buf[:, t_len, 0], buf[:, t_len, 1], buf[:, t_len, 2]
+    for i in range(t_len):
+        now = t_len - i
+        buf[:, now, 3:5] = actions[:, i]
+        res = model(buf[:, now:now + h])
+        nxt = buf[:, now, :3] + res
+        buf[:, now - 1, :3] = nxt
+        vx[:, i + 1], vy[:, i + 1], r[:, i + 1] = nxt[:, 0], nxt[:, 1], nxt[:, 2]
+    pose = pose.to(actions)
+    yaw = pose[2] + torch.cumsum(0.5 * (r[:, 1:] + r[:, :-1]) * dt, dim=1)
+    yaw_prev = torch.cat([torch.full((k, 1), float(pose[2]), dtype=yaw.dtype, device=yaw.device), yaw[:, :-1]], 1)
+    # world-frame velocity at both ends of each step, averaged (trapezoid)
+    c0, s0, c1, s1 = torch.cos(yaw_prev), torch.sin(yaw_prev), torch.cos(yaw), torch.sin(yaw)
+    dx = 0.5 * ((vx[:, :-1] * c0 - vy[:, :-1] * s0) + (vx[:, 1:] * c1 - vy[:, 1:] * s1)) * dt
+    dy = 0.5 * ((vx[:, :-1] * s0 + vy[:, :-1] * c0) + (vx[:, 1:] * s1 + vy[:, 1:] * c1)) * dt
+    px = pose[0] + torch.cumsum(dx, dim=1)
+    py = pose[1] + torch.cumsum(dy, dim=1)
+    return Trajectories(px, py, yaw, vx[:, 1:], vy[:, 1:], r[:, 1:])

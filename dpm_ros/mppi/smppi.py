@@ -1,0 +1,106 @@
+"""Smooth MPPI (Kim, Lee & Lee 2022): MPPI over the action *derivative*, integrated to actions.
+
+Reading of the integration (issue [D]): **cumulative along the horizon**, as in the paper's lifted
+system u_{t+1} = u_t + u̇_t·Δt.  Each sample's action sequence starts from the action applied last
+(``u_prev``) and integrates its own derivative sequence: U_k[t] = u_prev + Δt·Σ_{τ ≤ t} V_k[τ].
+So a derivative perturbation early in the horizon shifts every later action, which is what makes
+the sampled sequences smooth; clamping to the action bounds happens after the integration.
+
+One iteration: sample ε ~ N(0, Σ) (K, T, 2) → V_k = clip(V + ε, ±u̇_max) → U_k → rollouts with the
+learned model → cost S_k = Σ_t c(x_t) + Σ_t ω·V_k[t]² (+ optional λ·γ·V Σ⁻¹ ε) → weights
+w_k ∝ exp(−(S_k − min S)/λ) → V ← V + Σ_k w_k ε_k.  The first action is applied; V is shifted by one
+step for the next iteration (warm start).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import torch
+
+from dpm_ros.mppi.config import SMPPIConfig
+from dpm_ros.mppi.costs import CostContext, CostFunction
+from dpm_ros.mppi.rollout import Dynamics, Trajectories, rollout
+
+
+@dataclass
+class PlanResult:
+    action: tuple[float, float]        # (δ [rad], v_des [m/s]) to apply now
+    actions: torch.Tensor              # (T, 2) the optimal sequence (after the update)
+    trajectory: torch.Tensor           # (T, 6) its predicted px, py, yaw, vx, vy, r
+    min_cost: float
+    mean_cost: float
+    effective_samples: float           # 1 / Σ w²
+    seconds: float
+    rollouts: torch.Tensor | None = None   # (n, T, 2) px, py of a subsample, if asked
+
+
+class SMPPI:
+    def __init__(self, model: Dynamics, costs: CostFunction, config: SMPPIConfig | None = None) -> None:
+        self.config = cfg = config or SMPPIConfig()
+        self.model = model
+        self.costs = costs
+        self.device = torch.device(cfg.device)
+        self.dtype = getattr(torch, cfg.dtype)
+        if cfg.threads:
+            torch.set_num_threads(cfg.threads)
+        kw = {"device": self.device, "dtype": self.dtype}
+        self.noise_std = torch.tensor(cfg.noise_std, **kw)
+        self.rate_max = torch.tensor((cfg.steer_rate_limit, cfg.accel_limit), **kw)
+        self.u_lo = torch.tensor((-cfg.steer_limit, cfg.speed_min), **kw)
+        self.u_hi = torch.tensor((cfg.steer_limit, cfg.speed_max), **kw)
+        self.smooth = torch.tensor(cfg.smoothness, **kw)
+        self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
+        self.reset()
+
+    def reset(self, u_prev: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Forget the plan; the next iteration starts from ``u_prev`` with zero derivatives."""
+        kw = {"device": self.device, "dtype": self.dtype}
+        self.V = torch.zeros((self.config.horizon, 2), **kw)
+        self.u_prev = torch.maximum(torch.minimum(torch.tensor(u_prev, **kw), self.u_hi), self.u_lo)
+
+    def integrate(self, v: torch.Tensor) -> torch.Tensor:
+        """Derivative sequences (..., T, 2) → action sequences, cumulative from ``u_prev``, clamped."""
+        u = self.u_prev + torch.cumsum(v, dim=-2) * self.config.dt
+        return torch.maximum(torch.minimum(u, self.u_hi), self.u_lo)
+
+    @torch.no_grad()
+    def plan(self, history: torch.Tensor, pose: torch.Tensor, v_ref: float, n_rollouts: int = 0) -> PlanResult:
+        """One SMPPI iteration from the current ``history`` (H, 5) and ``pose`` (px, py, θ)."""
+        t0 = time.perf_counter()
+        cfg = self.config
+        history = torch.as_tensor(history, dtype=self.dtype, device=self.device)
+        pose = torch.as_tensor(pose, dtype=self.dtype, device=self.device)
+        if not (torch.isfinite(history).all() and torch.isfinite(pose).all()):
+            raise ValueError("SMPPI: non-finite state or history")
+        eps = torch.randn((cfg.samples, cfg.horizon, 2), generator=self.gen, device=self.device,
+                          dtype=self.dtype) * self.noise_std
+        v = torch.maximum(torch.minimum(self.V + eps, self.rate_max), -self.rate_max)
+        eps = v - self.V
+        u = self.integrate(v)
+        traj = rollout(self.model, history, pose, u, cfg.dt)
+        ctx = CostContext(v_ref=float(v_ref))
+        cost = self.costs(traj, ctx) + (self.smooth * v ** 2).sum(dim=(1, 2))
+        if cfg.control_cost > 0:
+            cost = cost + cfg.control_cost * cfg.temperature * (self.V / self.noise_std ** 2 * eps).sum(dim=(1, 2))
+        cost = torch.nan_to_num(cost, nan=float("inf"), posinf=float("inf"))
+        s_min = cost.min()
+        w = torch.exp(-(cost - s_min) / cfg.temperature)
+        w = w / w.sum()
+        self.V = self.V + (w[:, None, None] * eps).sum(dim=0)
+        actions = self.integrate(self.V)
+        best = rollout(self.model, history, pose, actions[None], cfg.dt)
+        action = (float(actions[0, 0]), float(actions[0, 1]))
+        finite = torch.isfinite(cost)
+        result = PlanResult(action=action, actions=actions.clone(), trajectory=best.stacked()[0],
+                            min_cost=float(s_min), mean_cost=float(cost[finite].mean()) if finite.any() else float("inf"),
+                            effective_samples=float(1.0 / (w ** 2).sum()), seconds=0.0)
+        if n_rollouts > 0:
+            idx = torch.linspace(0, cfg.samples - 1, min(n_rollouts, cfg.samples), device=self.device).long()
+            result.rollouts = torch.stack((traj.px[idx], traj.py[idx]), dim=-1)
+        # apply the first action, warm-start the rest
+        self.u_prev = actions[0].clone()
+        self.V = torch.cat([self.V[1:], self.V[-1:]], dim=0)
+        result.seconds = time.perf_counter() - t0
+        return result
