@@ -111,3 +111,21 @@ def test_ros2run_runs_until_sigint(env, tmp_path, install_tools, graph_probe, no
     path = install_tools.resolve_executable(env, node)
     added, _ = install_tools.run_until_sigint(path, env, tmp_path, graph_probe, tmp_path / "logs")
     assert added
+
+
+def test_shipped_models_installed_and_loadable(env, pip_prefix, tmp_path, install_tools):
+    """The default FF-NN and DPM travel with the installed package and load from there."""
+    for kind in ("ffnn", "dpm"):
+        assert (install_tools.site_packages(pip_prefix) / PKG / "models" / "default" / f"{kind}.pt").is_file()
+    code = ("from dpm_ros.models.defaults import load_default_model, default_model_path\n"
+            "for k in ('ffnn', 'dpm'):\n"
+            "    m, meta = load_default_model(k)\n"
+            "    print(default_model_path(k), m.config.kind, meta['command'].split()[1])\n")
+    done = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    site = install_tools.site_packages(pip_prefix).resolve()
+    lines = done.stdout.split("\n")
+    assert lines[0].endswith("ffnn train") and lines[1].endswith("dpm train"), done.stdout
+    for line in lines[:2]:
+        assert Path(line.split()[0]).resolve().is_relative_to(site)
