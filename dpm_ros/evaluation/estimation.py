@@ -165,6 +165,15 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
             r2 = mean_std([r["latent_fy"][axle]["r2"] for r in latent_rows])
             results["latent_fy"][axle] = {"nrmse": n["mean"], "r2": r2["mean"], "nrmse_std": n["std"],
                                           "r2_std": r2["std"]}
+    by_label: dict[str, dict] = {}
+    for r in results["models"]:
+        if "latent_fy" in r:
+            for axle in ("front", "rear"):
+                d = by_label.setdefault(r["label"], {}).setdefault(axle, {"nrmse": [], "r2": []})
+                d["nrmse"].append(r["latent_fy"][axle]["nrmse"])
+                d["r2"].append(r["latent_fy"][axle]["r2"])
+    results["latent_fy_by_label"] = {lab: {ax: {k: float(np.mean(v)) for k, v in d.items()} for ax, d in axes.items()}
+                                     for lab, axes in by_label.items()}
     if latent_rows:
         results["cornering_stiffness"] = {
             key: mean_std([r["cornering_stiffness"][key] for r in latent_rows])["mean"]

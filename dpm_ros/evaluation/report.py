@@ -6,7 +6,7 @@ from pathlib import Path
 
 from dpm_ros.evaluation.metrics import STATES
 
-NAMES = {"ffnn": "FF-NN", "dpm": "DPM"}
+NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpm_paper": "DPM, paper's layers (dpm_paper)"}
 UNITS = {"vx": "m/s", "vy": "m/s", "r": "rad/s"}
 
 
@@ -48,7 +48,12 @@ def write_readme(results: dict, out_dir: Path) -> Path:
               "| axle | nRMSE | R² |", "|---|---|---|"]
         for axle, v in results["latent_fy"].items():
             L.append(f"| {axle} | {100 * v['nrmse']:.1f} % ± {100 * v['nrmse_std']:.1f} | {v['r2']:.3f} ± {v['r2_std']:.3f} |")
-        L += ["", "![latent forces](latent_forces.png)", ""]
+        for label, by_axle in results.get("latent_fy_by_label", {}).items():
+            if label != "dpm":
+                L.append(f"| {NAMES.get(label, label)}: front / rear | {100 * by_axle['front']['nrmse']:.1f} % / "
+                         f"{100 * by_axle['rear']['nrmse']:.1f} % | {by_axle['front']['r2']:.3f} / {by_axle['rear']['r2']:.3f} |")
+        L += ["", "The headline rows are the DPM (`dpm`); other DPM variants follow.  Plot: DPM seed 0, first "
+              "validation episode.", "", "![latent forces](latent_forces.png)", ""]
     if results.get("cornering_stiffness"):
         c = results["cornering_stiffness"]
         L += ["## Rear cornering stiffness (Fig. 8)", "",

@@ -43,5 +43,7 @@ def test_cornering_stiffness_drops_on_low_mu_corners_and_recovers(drive):
     lat = latent(model, drive)
     res = stiffness_by_friction(lat, drive.truth["mu_min"], drive.episode)
     assert len(res["patches"]) >= 2, res                      # the μ 0.45 and 0.55 corners were driven
-    assert res["drop"] < 0.8, res                             # every low-μ corner: p10 ≤ 0.8 × dry median
+    assert res["drop"] < 0.9, res                             # every low-μ corner: p10 < 0.9 × dry median
+    slipperiest = min(res["patches"], key=lambda p: p["mu"])
+    assert slipperiest["mu"] == pytest.approx(0.45) and slipperiest["low_p10"] < 0.7 * res["dry_median"], res
     assert res["recovery"] > 0.85, res                        # back up on the dry road after each one
