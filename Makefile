@@ -33,7 +33,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(VENV)/bin/dpm-ros bench sim
 
-# The estimation experiment (issue [C]): data, 3 seeds of FF-NN, DPM and the paper-faithful DPM,
+# The estimation experiment (issue [C]): data, 3 seeds of FF-NN, DPM, the paper-faithful DPM and the DPM
+# without the physics guard,
 # evaluation into results/estimation/, and the seed-0 models shipped as the package defaults.
 RUNS := models/runs
 TRAIN := $(VENV)/bin/dpm-ros train --data bags/train --out $(RUNS) --seeds 0,1,2 --threads 1
@@ -45,6 +46,7 @@ models: data
 	$(TRAIN) --model ffnn
 	$(TRAIN) --model dpm
 	$(TRAIN) --model dpm --label dpm_paper --steering command --substeps 1 --relaxation off
+	$(TRAIN) --model dpm --label dpm_noguard --no-physics-guard
 	$(VENV)/bin/dpm-ros evaluate --models $(RUNS)/*.pt --test bags/train --validation bags/validation \
 		--out results/estimation --notes results/estimation/NOTES.md
 	cp $(RUNS)/ffnn_seed0.pt dpm_ros/models/default/ffnn.pt

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from dpm_ros.evaluation.metrics import STATES
 
-NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpm_paper": "DPM, paper's layers (dpm_paper)"}
+NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpm_paper": "DPM, paper's layers (dpm_paper)",
+         "dpm_noguard": "DPM, no physics guard (dpm_noguard)"}
 UNITS = {"vx": "m/s", "vy": "m/s", "r": "rad/s"}
 
 

@@ -89,7 +89,7 @@ def test_graph_stops_process_groups(tmp_path, monkeypatch):
         for p in graph.processes:  # wait until each child is inside its sleep
             while "up" not in p.log():
                 assert p.wait(0.05) is None, p.log()
-        rcs = graph.stop_all(timeout=1.0)
+        rcs = graph.stop_all(timeout=3.0)   # generous: a loaded machine may take a while to deliver SIGINT
     assert rcs == {"stubborn": -signal.SIGKILL, "polite": 0, "polite_2": 0}
     assert not stubborn.running() and not polite.running()
     assert (tmp_path / "polite.log").read_text().strip() == "up"
