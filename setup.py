@@ -20,6 +20,8 @@ NODES = {
     "maneuver_driver": "dpm_ros.nodes.maneuver_driver",
     "bag_recorder": "dpm_ros.nodes.bag_recorder",
     "bag_player": "dpm_ros.nodes.bag_player",
+    "dpm_estimator": "dpm_ros.nodes.dpm_estimator",
+    "smppi_controller": "dpm_ros.nodes.smppi_controller",
 }
 
 

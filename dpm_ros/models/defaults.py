@@ -31,3 +31,12 @@ def load_default_model(kind: str, device: str | torch.device = "cpu") -> tuple[n
         raise ModelFileError(f"the shipped {kind} model is missing from this install ({path}); "
                              "reinstall dpm_ros or pass a model file")
     return load_model(path, device)
+
+
+def resolve_model(spec: str, device: str | torch.device = "cpu") -> tuple[nn.Module, dict, str]:
+    """``spec`` 'ffnn' / 'dpm' (the shipped model) or a model file path → (model, meta, where)."""
+    if spec in KINDS:
+        model, meta = load_default_model(spec, device)
+        return model, meta, f"shipped {spec} ({default_model_path(spec)})"
+    model, meta = load_model(spec, device)
+    return model, meta, str(spec)

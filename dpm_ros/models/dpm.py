@@ -123,6 +123,14 @@ class DeepPacejkaModel(nn.Module):
 
     def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
         """Residual (N, 3) and latent read-out (at the state x_t) from coefficients (N, 9)."""
+        res, latent, _ = self._physics(history, coeffs, None)
+        return res, latent
+
+    def _physics(self, history: torch.Tensor, coeffs: torch.Tensor, slip: tuple | None):
+        """Sub-stepped Pacejka + bicycle layers; also returns the transient slip at t + dt.
+
+        ``slip`` (α_f, α_r) at t replaces the history filter when given (rollouts carry it).
+        """
         cfg, veh = self.config, self.config.vehicle
         x = history[:, 0]
         vx0, vy0, r0 = x[:, 0], x[:, 1], x[:, 2]
@@ -132,7 +140,7 @@ class DeepPacejkaModel(nn.Module):
         latent = None
         if cfg.relaxation:
             sig = self.relaxation_lengths()
-            a_f, a_r = self._transient_slip_at_t(history)
+            a_f, a_r = self._transient_slip_at_t(history) if slip is None else slip
         for i in range(cfg.substeps):
             delta = self.steering_angle(history, 0, (i + 0.5) / cfg.substeps)
             if not cfg.relaxation:
@@ -146,7 +154,21 @@ class DeepPacejkaModel(nn.Module):
                 latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
             xdot = bicycle(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
             vx, vy, r = vx + h * xdot[:, 0], vy + h * xdot[:, 1], r + h * xdot[:, 2]
-        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=-1), latent
+        slip_next = None
+        if cfg.relaxation:
+            k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
+            slip_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
+        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=-1), latent, slip_next
+
+    def rollout_step(self, history: torch.Tensor, carry):
+        """One prediction inside a rollout: residual and the carried transient slip for the next step.
+
+        ``carry`` None (the first step) filters the slip from the history like :meth:`forward`; later
+        steps take the slip the previous step ended with instead of re-filtering predicted states.
+        """
+        z = self.trunk(self.input_norm(history.reshape(history.shape[0], -1)))
+        res, _, slip_next = self._physics(history, self.coefficients(z), carry)
+        return res, slip_next
 
     def _latent(self, fy_f, fy_r, fx, a_f, a_r, coeffs) -> Latent:
         cfg, veh = self.config, self.config.vehicle

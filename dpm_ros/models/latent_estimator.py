@@ -27,9 +27,14 @@ class LatentEstimate:
 
 
 class LatentEstimator:
-    def __init__(self, model: torch.nn.Module) -> None:
+    def __init__(self, model: torch.nn.Module, c_alpha_threshold: float | None = None) -> None:
+        """``c_alpha_threshold`` [N/rad] (C_α,th of eq. 10) overrides the model file's value."""
         if getattr(getattr(model, "config", None), "kind", None) != "dpm":
             raise ValueError("the latent estimator needs a DPM (its latent forces are the point)")
+        th = model.config.c_alpha_threshold if c_alpha_threshold is None else float(c_alpha_threshold)
+        if not (th > 0 and th < float("inf")):
+            raise ValueError(f"c_alpha_threshold must be a positive number, got {c_alpha_threshold!r}")
+        self.c_alpha_threshold = th
         self.model = model.eval()
         self.history = StateHistory(length=model.config.history, dt=model.config.dt)
         self._dtype = next(model.parameters()).dtype
@@ -42,6 +47,7 @@ class LatentEstimator:
     def update(self, stamp_ns: int, state) -> LatentEstimate:
         window = torch.as_tensor(self.history.window(stamp_ns, state), dtype=self._dtype)[None]
         _, lat = self.model.forward_latent(window)
+        c_alpha = float(lat.c_alpha_rear[0])
         return LatentEstimate(float(lat.fy_front[0]), float(lat.fy_rear[0]), float(lat.alpha_front[0]),
-                              float(lat.alpha_rear[0]), float(lat.c_alpha_rear[0]), float(lat.delta_c_alpha[0]),
+                              float(lat.alpha_rear[0]), c_alpha, max(0.0, self.c_alpha_threshold - c_alpha),
                               self.history.full and self.history.is_contiguous_with(stamp_ns))

@@ -37,6 +37,16 @@ class DrivingController:
         self.risk = risk
         self.v_ref_fixed = float(v_ref)
 
+    def enable_compile(self) -> None:
+        """Fuse the model's rollout step with ``torch.compile`` (first plan compiles: seconds)."""
+        import torch
+
+        step = getattr(self.model, "rollout_step", None)
+        if step is not None:
+            self.model.rollout_step = torch.compile(step, dynamic=False)
+        else:
+            self.smppi.model = torch.compile(self.model, dynamic=False)
+
     def reset(self) -> None:
         self.history.reset()
         self.smppi.reset()

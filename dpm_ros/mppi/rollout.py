@@ -44,10 +44,15 @@ def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions:
     vx = torch.empty((k, t_len + 1), dtype=actions.dtype, device=actions.device)
     vy, r = torch.empty_like(vx), torch.empty_like(vx)
     vx[:, 0], vy[:, 0], r[:, 0] = buf[:, t_len, 0], buf[:, t_len, 1], buf[:, t_len, 2]
+    step = getattr(model, "rollout_step", None)
+    carry = None
     for i in range(t_len):
         now = t_len - i
         buf[:, now, 3:5] = actions[:, i]
-        res = model(buf[:, now:now + h])
+        if step is not None:
+            res, carry = step(buf[:, now:now + h], carry)
+        else:
+            res = model(buf[:, now:now + h])
         nxt = buf[:, now, :3] + res
         buf[:, now - 1, :3] = nxt
         vx[:, i + 1], vy[:, i + 1], r[:, i + 1] = nxt[:, 0], nxt[:, 1], nxt[:, 2]

@@ -1,0 +1,37 @@
+# smppi_controller parameters (ros2 run dpm_ros smppi_controller --ros-args --params-file <this>).
+# The in-process experiments read this same file (dpm_ros.mppi.settings.load_controller_settings),
+# so both run with identical numbers.  FF-NN, DPM and DPM-R differ only in model and risk_aware.
+smppi_controller:
+  ros__parameters:
+    use_sim_time: true
+    model: dpm                    # dynamics model: 'dpm' / 'ffnn' (shipped) or a model file path
+    risk_aware: false             # DPM-R: v_ref from ΔCα (estimator/cornering_stiffness); false: fixed v_ref
+    v_ref: 11.11                  # fixed reference speed (risk off); v_max of the risk law [m/s]
+    risk_v_min: 3.0               # lowest v_ref of the risk law [m/s]
+    risk_w1: 1.5                  # w1 of v_ref = v_max − w1·log(w2·ΔCα + w3) [m/s]
+    risk_w2: 0.001                # w2 of the risk law [rad/N]
+    risk_w3: 1.0                  # w3 of the risk law
+    track: circle                 # track of the cost map (config/tracks name or YAML path)
+    samples: 1024                 # K: sampled sequences per iteration
+    horizon: 30                   # T: steps of dt
+    temperature: 10.0             # λ of the path-integral weights
+    noise_steer_rate: 0.35        # std of the sampled steering rate [rad/s]
+    noise_accel: 1.5              # std of the sampled v_des rate [m/s²]
+    smooth_steer_rate: 50.0       # weight of δ̇² per step
+    smooth_accel: 0.5             # weight of v̇_des² per step
+    steer_limit: 0.5              # |δ| bound [rad]
+    steer_rate_limit: 0.7         # |δ̇| bound [rad/s]
+    accel_limit: 4.0              # |v̇_des| bound [m/s²]
+    speed_max: 11.11              # v_des upper bound [m/s]
+    weight_track: 10000.0         # weight of the cost map M (outside the track)
+    weight_circle: 1.0            # weight of (√(px²+py²) − R)² (circle track only)
+    weight_slip: 1.0              # weight of the slip cost
+    slip_threshold: 0.1           # α_th of the slip cost's hard part [rad]
+    weight_speed: 1.0             # weight of (vx − v_ref)²
+    seed: 0                       # seed of the sampling noise
+    threads: 1                    # torch intra-op threads (0: torch default)
+    compile: false                # torch.compile the model step (faster after a compile of seconds)
+    wait_for_risk: true            # risk_aware: answer only with the estimate of the same stamp (lockstep)
+    risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
+    publish_rollouts: 0            # sampled rollouts published as markers (0: none)
+    publish_track: true            # track edges as markers on controller/track (transient local)

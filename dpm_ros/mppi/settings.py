@@ -1,0 +1,114 @@
+"""Controller settings: one flat name → value table shared by the node and the in-process runs.
+
+``config/smppi_controller.yaml`` holds them under ``smppi_controller.ros__parameters`` (the node's
+parameter file); :func:`load_controller_settings` reads the same file for in-process experiments,
+so both run with identical numbers.  :func:`build_controller` turns them into a
+:class:`~dpm_ros.mppi.controller.DrivingController`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dpm_ros.mppi.config import SMPPIConfig
+from dpm_ros.mppi.risk import RiskSpeedLaw
+
+_S = SMPPIConfig()
+_R = RiskSpeedLaw()
+
+# name: (default, description, unit)
+DEFAULTS: dict[str, tuple[Any, str, str]] = {
+    "model": ("dpm", "dynamics model: 'dpm' / 'ffnn' (shipped) or a model file path", ""),
+    "risk_aware": (False, "DPM-R: v_ref from ΔCα (estimator/cornering_stiffness); false: fixed v_ref", ""),
+    "v_ref": (_R.v_max, "fixed reference speed (risk off); v_max of the risk law", "m/s"),
+    "risk_v_min": (_R.v_min, "lowest v_ref of the risk law", "m/s"),
+    "risk_w1": (_R.w1, "w1 of v_ref = v_max − w1·log(w2·ΔCα + w3)", "m/s"),
+    "risk_w2": (_R.w2, "w2 of the risk law", "rad/N"),
+    "risk_w3": (_R.w3, "w3 of the risk law", ""),
+    "track": ("circle", "track of the cost map (config/tracks name or YAML path)", ""),
+    "samples": (_S.samples, "K: sampled sequences per iteration", ""),
+    "horizon": (_S.horizon, "T: steps of dt", ""),
+    "temperature": (_S.temperature, "λ of the path-integral weights", ""),
+    "noise_steer_rate": (_S.noise_std[0], "std of the sampled steering rate", "rad/s"),
+    "noise_accel": (_S.noise_std[1], "std of the sampled v_des rate", "m/s²"),
+    "smooth_steer_rate": (_S.smoothness[0], "weight of δ̇² per step", ""),
+    "smooth_accel": (_S.smoothness[1], "weight of v̇_des² per step", ""),
+    "steer_limit": (_S.steer_limit, "|δ| bound", "rad"),
+    "steer_rate_limit": (_S.steer_rate_limit, "|δ̇| bound", "rad/s"),
+    "accel_limit": (_S.accel_limit, "|v̇_des| bound", "m/s²"),
+    "speed_max": (_S.speed_max, "v_des upper bound", "m/s"),
+    "weight_track": (10000.0, "weight of the cost map M (outside the track)", ""),
+    "weight_circle": (1.0, "weight of (√(px²+py²) − R)² (circle track only)", ""),
+    "weight_slip": (1.0, "weight of the slip cost", ""),
+    "slip_threshold": (0.1, "α_th of the slip cost's hard part", "rad"),
+    "weight_speed": (1.0, "weight of (vx − v_ref)²", ""),
+    "seed": (_S.seed, "seed of the sampling noise", ""),
+    "threads": (1, "torch intra-op threads (0: torch default)", ""),
+    "compile": (False, "torch.compile the model step (faster after a compile of seconds)", ""),
+}
+
+
+def load_controller_settings(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Defaults ← the YAML's ``smppi_controller.ros__parameters`` ← ``overrides``; unknown names refused."""
+    values = {k: v[0] for k, v in DEFAULTS.items()}
+    if path is None:
+        from dpm_ros.paths import config_file
+
+        path = config_file("smppi_controller.yaml")
+    doc = yaml.safe_load(Path(path).read_text()) or {}
+    params = dict((doc.get("smppi_controller") or {}).get("ros__parameters") or {})
+    params.pop("use_sim_time", None)
+    for src in (params, overrides or {}):
+        unknown = set(src) - set(values) - NODE_ONLY
+        if unknown:
+            raise ValueError(f"unknown controller settings {sorted(unknown)}")
+        values.update({k: v for k, v in src.items() if k in values})
+    return values
+
+
+# parameters only the ROS node has (waiting, publishing); ignored in-process
+NODE_ONLY = {"wait_for_risk", "risk_timeout", "publish_rollouts", "publish_track"}
+
+
+def smppi_config(v: dict[str, Any], device: str = "cpu") -> SMPPIConfig:
+    return SMPPIConfig(samples=int(v["samples"]), horizon=int(v["horizon"]), temperature=float(v["temperature"]),
+                       noise_std=(float(v["noise_steer_rate"]), float(v["noise_accel"])),
+                       smoothness=(float(v["smooth_steer_rate"]), float(v["smooth_accel"])),
+                       steer_limit=float(v["steer_limit"]), steer_rate_limit=float(v["steer_rate_limit"]),
+                       accel_limit=float(v["accel_limit"]), speed_max=float(v["speed_max"]), seed=int(v["seed"]),
+                       threads=int(v["threads"]), device=device)
+
+
+def risk_law(v: dict[str, Any]) -> RiskSpeedLaw:
+    return RiskSpeedLaw(v_max=float(v["v_ref"]), v_min=float(v["risk_v_min"]), w1=float(v["risk_w1"]),
+                        w2=float(v["risk_w2"]), w3=float(v["risk_w3"]))
+
+
+def build_costs(v: dict[str, Any], track, device: str = "cpu"):
+    from dpm_ros.mppi.costs import default_costs
+
+    costs = default_costs(track, device=device, slip_threshold=float(v["slip_threshold"]))
+    for name, key in (("track", "weight_track"), ("circle", "weight_circle"), ("slip", "weight_slip"),
+                      ("speed", "weight_speed")):
+        try:
+            costs.by_name(name).weight = float(v[key])
+        except KeyError:
+            pass
+    return costs
+
+
+def build_controller(v: dict[str, Any], track, model=None, device: str = "cpu"):
+    """A :class:`DrivingController` from settings ``v`` (``model`` given: skip loading it)."""
+    from dpm_ros.models.defaults import resolve_model
+    from dpm_ros.mppi.controller import DrivingController
+
+    if model is None:
+        model, _, _ = resolve_model(str(v["model"]), device)
+    ctl = DrivingController(model, build_costs(v, track, device), smppi_config(v, device),
+                            risk_law(v) if v["risk_aware"] else None, v_ref=float(v["v_ref"]))
+    if v["compile"]:
+        ctl.enable_compile()
+    return ctl

@@ -1,0 +1,157 @@
+"""dpm_estimator: the ROS shell of :class:`dpm_ros.models.latent_estimator.LatentEstimator`.
+
+For every odometry message (stamp t_k) it runs one DPM forward pass over the H-step history of
+odometry and the commands that answered it (``vehicle/steering_cmd`` + ``vehicle/v_des``, same
+stamps) and publishes, stamped t_k: the latent lateral axle forces, the slip angles, the rear
+cornering-stiffness estimate and ΔCα (paper eq. 10).  It never reads ground truth.  Works live, in
+lockstep and on a replayed bag (odometry and commands from the bag, ``use_sim_time`` with /clock).
+
+Out-of-order or repeated odometry is answered again from a cache (same stamp) or ignored (older);
+a gap in the stamps restarts the history (missing rows filled with the current state).
+Non-finite odometry is not published on; the history restarts.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from typing import Any
+
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import CommandError, NodeConfigError, NodeParams, ParamSpec
+
+NODE_NAME = "dpm_estimator"
+BUFFER = 64
+
+USAGE = """\
+usage: dpm_estimator [--ros-args --params-file config/dpm_estimator.yaml -p name:=value ...]
+
+DPM latent read-out per odometry message: estimator/front_axle_force, estimator/rear_axle_force
+(WrenchStamped, force.y = Fy [N]), estimator/slip_angles (Vector3Stamped x = α_f, y = α_r [rad]),
+estimator/cornering_stiffness (Vector3Stamped x = Cα,r [N/rad], y = ΔCα [N/rad], z = Cα,th).
+Parameters: model ('dpm' = the shipped model, or a model file), c_alpha_threshold [N/rad].
+"""
+
+SPECS = (
+    ParamSpec("model", "dpm", "'dpm' (the model shipped in the package) or the path of a DPM model file",
+              dynamic=False),
+    ParamSpec("c_alpha_threshold", 110000.0, "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)", lo=0.0,
+              lo_open=True, hi=1e8, unit="N/rad"),
+)
+
+
+class DpmEstimatorNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = NodeParams(self, SPECS, on_change=self._on_change)
+        from dpm_ros.models.defaults import resolve_model
+        from dpm_ros.models.io import ModelFileError
+        from dpm_ros.models.latent_estimator import LatentEstimator
+
+        try:
+            model, _, where = resolve_model(self.params["model"])
+            self.core = LatentEstimator(model, self.params["c_alpha_threshold"])
+        except (ModelFileError, ValueError) as err:
+            raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
+        self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
+        self._steer: OrderedDict[int, float] = OrderedDict()
+        self._vdes: OrderedDict[int, float] = OrderedDict()
+        self._last_ns = -1
+        self._last_msgs: tuple | None = None
+        self.latency_s = 0.0
+        self.pub_front = self.create_publisher(WrenchStamped, c.TOPIC_EST_FRONT, c.STATE_QOS)
+        self.pub_rear = self.create_publisher(WrenchStamped, c.TOPIC_EST_REAR, c.STATE_QOS)
+        self.pub_slip = self.create_publisher(Vector3Stamped, c.TOPIC_EST_SLIP, c.STATE_QOS)
+        self.pub_stiff = self.create_publisher(Vector3Stamped, c.TOPIC_EST_STIFFNESS, c.STATE_QOS)
+        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        self.create_subscription(JointState, c.TOPIC_STEERING, self._on_steering, c.COMMAND_QOS)
+        self.create_subscription(TwistStamped, c.TOPIC_V_DES, self._on_v_des, c.COMMAND_QOS)
+        self.get_logger().info(f"DPM estimator: {where}; C_α,th {self.core.c_alpha_threshold:g} N/rad")
+
+    def _on_change(self, names: set[str]) -> None:
+        if "c_alpha_threshold" in names:
+            self.core.c_alpha_threshold = float(self.params["c_alpha_threshold"])
+
+    @staticmethod
+    def _remember(buf: OrderedDict, ns: int, value: Any) -> None:
+        buf[ns] = value
+        while len(buf) > BUFFER:
+            buf.popitem(last=False)
+
+    # ---- commands: pair (steering, v_des) with the odometry they answered -> history ----------
+    def _try_record(self, ns: int) -> None:
+        if ns in self._odom and ns in self._steer and ns in self._vdes:
+            s = self._odom[ns]
+            self.core.record_command(ns, (s.vx, s.vy, s.r), (self._steer.pop(ns), self._vdes.pop(ns)))
+
+    def _on_steering(self, msg: JointState) -> None:
+        try:
+            steer = c.steering_from_msg(msg)
+        except CommandError as err:
+            self.get_logger().warning(f"rejected steering: {err}", throttle_duration_sec=2.0)
+            return
+        ns = c.stamp_to_ns(msg.header.stamp)
+        self._remember(self._steer, ns, steer)
+        self._try_record(ns)
+
+    def _on_v_des(self, msg: TwistStamped) -> None:
+        try:
+            v = c.v_des_from_msg(msg)
+        except CommandError as err:
+            self.get_logger().warning(f"rejected v_des: {err}", throttle_duration_sec=2.0)
+            return
+        ns = c.stamp_to_ns(msg.header.stamp)
+        self._remember(self._vdes, ns, v)
+        self._try_record(ns)
+
+    # ---- odometry -> latent read-out ----------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        state = c.state_from_odometry(msg)
+        ns = state.t_ns
+        if ns == self._last_ns and self._last_msgs is not None:
+            for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), self._last_msgs):
+                pub.publish(m)
+            return
+        if ns < self._last_ns:
+            return
+        if not all(math.isfinite(v) for v in (state.vx, state.vy, state.r)):
+            self.get_logger().warning("non-finite odometry: no estimate, history restarted",
+                                      throttle_duration_sec=5.0)
+            self.core.history.reset()
+            return
+        self._remember(self._odom, ns, state)
+        t0 = time.perf_counter()
+        est = self.core.update(ns, (state.vx, state.vy, state.r))
+        self.latency_s = time.perf_counter() - t0
+        stamp = c.ns_to_stamp(ns)
+        front, rear = WrenchStamped(), WrenchStamped()
+        for m, frame, fy in ((front, c.FRAME_FRONT_AXLE, est.fy_front), (rear, c.FRAME_REAR_AXLE, est.fy_rear)):
+            m.header.stamp, m.header.frame_id = stamp, frame
+            m.wrench.force.y = fy
+        slip, stiff = Vector3Stamped(), Vector3Stamped()
+        for m in (slip, stiff):
+            m.header.stamp, m.header.frame_id = stamp, c.FRAME_BASE
+        slip.vector.x, slip.vector.y = est.alpha_front, est.alpha_rear
+        stiff.vector.x, stiff.vector.y, stiff.vector.z = est.c_alpha_rear, est.delta_c_alpha, self.core.c_alpha_threshold
+        self._last_ns, self._last_msgs = ns, (front, rear, slip, stiff)
+        for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), self._last_msgs):
+            pub.publish(m)
+        self._try_record(ns)
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(DpmEstimatorNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,283 @@
+"""smppi_controller: the ROS shell of :class:`dpm_ros.mppi.controller.DrivingController`.
+
+Answers each ``vehicle/odom`` (stamp t_k) with ``vehicle/steering_cmd`` and ``vehicle/v_des``
+stamped t_k — one SMPPI iteration with the FF-NN or DPM as dynamics (``model``).  With
+``risk_aware`` (DPM-R) the reference speed comes from ΔCα on ``estimator/cornering_stiffness``;
+with ``wait_for_risk`` it answers only once the estimate of the same stamp is in (lockstep:
+deterministic), else it uses the latest estimate younger than ``risk_timeout`` (older: v_ref drops
+to the law's v_min, the cautious fallback).  Friction is unknown to it: it never subscribes to
+``ground_truth/*``.
+
+Also publishes the predicted trajectory (``controller/predicted_path``, nav_msgs/Path in ``map``),
+optionally a subsample of rollouts and the track edges (visualization_msgs/MarkerArray), and
+``controller/diagnostics`` (cycle time, min cost, effective sample size, v_ref).  Parameters are
+validated on change; the sampling and cost parameters apply from the next iteration.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from geometry_msgs.msg import TwistStamped
+from visualization_msgs.msg import Marker, MarkerArray
+
+from dpm_ros.mppi.settings import DEFAULTS
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, ParamSpec
+
+NODE_NAME = "smppi_controller"
+BUFFER = 64
+
+USAGE = """\
+usage: smppi_controller [--ros-args --params-file config/smppi_controller.yaml -p name:=value ...]
+
+SMPPI over the FF-NN or DPM: vehicle/odom (+ estimator/cornering_stiffness when risk_aware) ->
+vehicle/steering_cmd, vehicle/v_des, controller/predicted_path, controller/diagnostics.
+Parameters: see config/smppi_controller.yaml and msg_docs/smppi_controller.md.
+"""
+
+_RANGES: dict[str, dict[str, Any]] = {
+    "v_ref": {"lo": 0.0, "hi": 40.0, "lo_open": True}, "risk_v_min": {"lo": 0.0, "hi": 40.0},
+    "risk_w1": {"lo": 0.0, "lo_open": True, "hi": 100.0}, "risk_w2": {"lo": 0.0, "lo_open": True, "hi": 1.0},
+    "risk_w3": {"lo": 0.0, "lo_open": True, "hi": 1e6},
+    "samples": {"lo": 1, "hi": 65536}, "horizon": {"lo": 1, "hi": 200},
+    "temperature": {"lo": 0.0, "lo_open": True, "hi": 1e9},
+    "noise_steer_rate": {"lo": 0.0, "lo_open": True, "hi": 10.0}, "noise_accel": {"lo": 0.0, "lo_open": True, "hi": 50.0},
+    "smooth_steer_rate": {"lo": 0.0, "hi": 1e6}, "smooth_accel": {"lo": 0.0, "hi": 1e6},
+    "steer_limit": {"lo": 0.0, "lo_open": True, "hi": 1.5}, "steer_rate_limit": {"lo": 0.0, "lo_open": True, "hi": 20.0},
+    "accel_limit": {"lo": 0.0, "lo_open": True, "hi": 50.0}, "speed_max": {"lo": 0.0, "lo_open": True, "hi": 40.0},
+    "weight_track": {"lo": 0.0, "hi": 1e9}, "weight_circle": {"lo": 0.0, "hi": 1e9},
+    "weight_slip": {"lo": 0.0, "hi": 1e9}, "slip_threshold": {"lo": 0.0, "lo_open": True, "hi": 1.5},
+    "weight_speed": {"lo": 0.0, "hi": 1e9}, "seed": {"lo": 0, "hi": 2**31 - 1}, "threads": {"lo": 0, "hi": 256},
+}
+_STATIC = {"model", "track", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
+SPECS = (
+    *(ParamSpec(name, default, desc, unit=unit, dynamic=name not in _STATIC,
+                kind=BOOL if isinstance(default, bool) else INT if isinstance(default, int) else
+                FLOAT if isinstance(default, float) else "", **_RANGES.get(name, {}))
+      for name, (default, desc, unit) in DEFAULTS.items()),
+    ParamSpec("wait_for_risk", True, "risk_aware: answer odometry only with the estimate of the same stamp",
+              dynamic=False),
+    ParamSpec("risk_timeout", 0.5, "risk_aware without waiting: an estimate older than this counts as missing",
+              lo=0.0, lo_open=True, hi=3600.0, unit="s (sim)"),
+    ParamSpec("publish_rollouts", 0, "publish this many sampled rollouts as markers (0: none)", kind=INT, lo=0, hi=4096),
+    ParamSpec("publish_track", True, "publish the track edges once as markers (transient local)", dynamic=False),
+)
+
+
+def check_values(v: dict[str, Any]) -> str | None:
+    from dpm_ros.mppi.settings import risk_law, smppi_config
+
+    try:
+        smppi_config(v)
+        risk_law(v)
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+class SmppiControllerNode(Node):
+    """See the module docstring."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = NodeParams(self, SPECS, check_all=check_values, on_change=self._on_change)
+        p = self.params
+        from dpm_ros.models.defaults import resolve_model
+        from dpm_ros.models.io import ModelFileError
+        from dpm_ros.mppi.settings import build_controller
+        from dpm_ros.track import TrackError, load_track
+
+        try:
+            self.track = load_track(p["track"])
+        except TrackError as err:
+            raise NodeConfigError(str(err)) from None
+        try:
+            model, _, where = resolve_model(str(p["model"]))
+        except (ModelFileError, ValueError) as err:
+            raise NodeConfigError(f"model {p['model']!r}: {err}") from None
+        self.values = p.values()
+        self.core = build_controller(self.values, self.track, model=model)
+        self.risk_aware = bool(p["risk_aware"])
+        self.wait_for_risk = bool(p["wait_for_risk"])
+        self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
+        self._risk: OrderedDict[int, float] = OrderedDict()
+        self._latest_risk: tuple[int, float] | None = None
+        self._last: tuple[int, JointState, TwistStamped] | None = None
+        self.cycle_s = 0.0
+        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
+        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
+        self.pub_path = self.create_publisher(Path, c.TOPIC_CTRL_PATH, c.STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_CTRL_DIAG, c.STATE_QOS)
+        self.pub_rollouts = self.create_publisher(MarkerArray, c.TOPIC_CTRL_ROLLOUTS, c.STATE_QOS)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_track = self.create_publisher(MarkerArray, c.TOPIC_CTRL_TRACK, latched)
+        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        if self.risk_aware:
+            self.create_subscription(Vector3Stamped, c.TOPIC_EST_STIFFNESS, self._on_risk, c.STATE_QOS)
+        if p["publish_track"]:
+            self.pub_track.publish(track_markers(self.track))
+        mode = "DPM-R (risk-aware v_ref)" if self.risk_aware else f"fixed v_ref {p['v_ref']:g} m/s"
+        self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {where}; {mode}")
+
+    def _on_change(self, names: set[str]) -> None:
+        from dpm_ros.mppi.settings import build_costs, risk_law, smppi_config
+
+        self.values = self.params.values()
+        cfg = smppi_config(self.values)
+        smppi = self.core.smppi
+        smppi.config = cfg
+        smppi.__init__(smppi.model, build_costs(self.values, self.track), cfg)   # bounds, noise; plan restarts
+        if self.core.risk is not None:
+            self.core.risk = risk_law(self.values)
+        self.core.v_ref_fixed = float(self.values["v_ref"])
+        self.get_logger().info(f"parameters changed: {sorted(names)}")
+
+    @staticmethod
+    def _remember(buf: OrderedDict, ns: int, value: Any) -> None:
+        buf[ns] = value
+        while len(buf) > BUFFER:
+            buf.popitem(last=False)
+
+    def _on_risk(self, msg: Vector3Stamped) -> None:
+        ns = c.stamp_to_ns(msg.header.stamp)
+        d = float(msg.vector.y)
+        if not math.isfinite(d):
+            return
+        if self._latest_risk is None or ns >= self._latest_risk[0]:
+            self._latest_risk = (ns, d)
+        if self.wait_for_risk:
+            self._remember(self._risk, ns, d)
+            if ns in self._odom:
+                self._compute(ns, self._odom.pop(ns), self._risk.pop(ns))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        state = c.state_from_odometry(msg)
+        ns = state.t_ns
+        if self._last is not None:
+            if ns == self._last[0]:
+                self.pub_steer.publish(self._last[1])
+                self.pub_vdes.publish(self._last[2])
+                return
+            if ns < self._last[0]:
+                return
+        if not all(math.isfinite(v) for v in state[1:]):
+            self.get_logger().warning("non-finite odometry: commanding steer 0 and stop", throttle_duration_sec=5.0)
+            self._publish(ns, 0.0, 0.0)
+            self.core.reset()
+            return
+        if not self.risk_aware:
+            self._compute(ns, state, None)
+        elif self.wait_for_risk:
+            if ns in self._risk:
+                self._compute(ns, state, self._risk.pop(ns))
+            else:
+                self._remember(self._odom, ns, state)
+        else:
+            fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"])
+            self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)
+
+    def _publish(self, ns: int, steer: float, v_des: float) -> None:
+        ms, mv = c.steering_cmd_msg(ns, steer), c.v_des_msg(ns, v_des)
+        self.pub_steer.publish(ms)
+        self.pub_vdes.publish(mv)
+        self._last = (ns, ms, mv)
+
+    def _compute(self, ns: int, state: c.OdomState, delta_c_alpha: float | None) -> None:
+        t0 = time.perf_counter()
+        if delta_c_alpha is not None and math.isinf(delta_c_alpha):    # estimate missing: cautious v_ref
+            self.get_logger().warning("no fresh ΔCα estimate: v_ref = v_min", throttle_duration_sec=5.0)
+            delta_c_alpha = 1e12
+        n_roll = int(self.params["publish_rollouts"])
+        out = self.core.step(ns, (state.vx, state.vy, state.r), (state.x, state.y, state.yaw), delta_c_alpha,
+                             n_rollouts=n_roll)
+        self._publish(ns, out.steer, out.v_des)
+        self.cycle_s = time.perf_counter() - t0
+        stamp = c.ns_to_stamp(ns)
+        self.pub_path.publish(path_msg(stamp, out.plan.trajectory))
+        if n_roll and out.plan.rollouts is not None:
+            self.pub_rollouts.publish(rollout_markers(stamp, out.plan.rollouts))
+        diag = DiagnosticArray()
+        diag.header.stamp = stamp
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{NODE_NAME}/smppi", hardware_id="dpm_ros",
+                              message="ok")
+        st.values = [KeyValue(key=k, value=f"{v:.6g}") for k, v in (
+            ("cycle_ms", 1000 * self.cycle_s), ("plan_ms", 1000 * out.plan.seconds), ("min_cost", out.plan.min_cost),
+            ("mean_cost", out.plan.mean_cost), ("effective_samples", out.plan.effective_samples),
+            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha))]
+        diag.status = [st]
+        self.pub_diag.publish(diag)
+
+
+def path_msg(stamp, traj) -> Path:
+    """nav_msgs/Path of a predicted trajectory (T, 6: px, py, yaw, …) in ``map``."""
+    msg = Path()
+    msg.header.stamp, msg.header.frame_id = stamp, c.FRAME_MAP
+    for px, py, yaw in traj[:, :3].tolist():
+        ps = PoseStamped()
+        ps.header = msg.header
+        ps.pose.position.x, ps.pose.position.y = float(px), float(py)
+        ps.pose.orientation = c.yaw_to_quaternion(float(yaw))
+        msg.poses.append(ps)
+    return msg
+
+
+def rollout_markers(stamp, rollouts) -> MarkerArray:
+    """Sampled rollouts (n, T, 2) as LINE_STRIP markers in ``map``."""
+    from geometry_msgs.msg import Point
+
+    out = MarkerArray()
+    for i, line in enumerate(rollouts.tolist()):
+        m = Marker()
+        m.header.stamp, m.header.frame_id = stamp, c.FRAME_MAP
+        m.ns, m.id, m.type, m.action = "rollouts", i, Marker.LINE_STRIP, Marker.ADD
+        m.scale.x = 0.05
+        m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.4, 1.0, 0.3
+        m.points = [Point(x=float(x), y=float(y)) for x, y in line]
+        out.markers.append(m)
+    return out
+
+
+def track_markers(track) -> MarkerArray:
+    """Centre line and edges of ``track`` as LINE_STRIP markers in ``map``."""
+    import numpy as np
+    from geometry_msgs.msg import Point
+
+    out = MarkerArray()
+    if track.width is None:
+        return out
+    pts = np.asarray(track.centerline)
+    d = np.gradient(pts, axis=0)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    for i, off in enumerate((0.0, 0.5 * track.width, -0.5 * track.width)):
+        m = Marker()
+        m.header.frame_id = c.FRAME_MAP
+        m.ns, m.id, m.type, m.action = "track", i, Marker.LINE_STRIP, Marker.ADD
+        m.scale.x = 0.1 if off == 0 else 0.2
+        m.color.r = m.color.g = m.color.b = 0.5 if off == 0 else 0.9
+        m.color.a = 1.0
+        line = pts + off * n
+        if track.closed:
+            line = np.vstack([line, line[:1]])
+        m.points = [Point(x=float(x), y=float(y)) for x, y in line[:: max(1, len(line) // 2000)]]
+        out.markers.append(m)
+    return out
+
+
+def main(args: list[str] | None = None) -> int:
+    return c.run_node(SmppiControllerNode, args, usage=USAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
