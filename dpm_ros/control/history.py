@@ -3,7 +3,8 @@
 Row k of a dataset is (x_k, u_k) with u_k the command that answered x_k; a controller at t_k
 knows x_k and the H−1 full steps before it.  ``window(x_k)`` returns that (H, 5) array, newest
 first, with u_k's slot filled by the last command (the controller overwrites it with its plan).
-A gap in the stamps (a reset, lost messages) or a non-finite value restarts the history: missing
+A repeated stamp is ignored (the first one counts); a gap in the stamps or a step back in time (a
+reset, lost messages) or a non-finite value restarts the history: missing
 rows are filled with the current state and the last command, never with stale or invalid data.
 """
 
@@ -34,6 +35,8 @@ class StateHistory:
             self.reset()
             return
         if self._rows:
+            if stamp_ns == self._rows[-1][0]:       # the same step again (a resend): keep the first
+                return
             gap = (stamp_ns - self._rows[-1][0]) * 1e-9
             if gap <= 0 or abs(gap - self.dt) > self.tolerance * self.dt:
                 self.reset()

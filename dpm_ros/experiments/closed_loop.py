@@ -54,6 +54,40 @@ class LapCounter:
         return self.progress / self.track.length
 
 
+class StopRule:
+    """A run ends when the car leaves the track or completes ``laps`` laps (checked per new state)."""
+
+    def __init__(self, track: Track, laps: int, x: float, y: float) -> None:
+        self.track, self.laps = track, laps
+        self.counter = LapCounter(track, x, y) if track.closed and track.width is not None else None
+        self.lap = 0.0
+        self.left = False
+
+    def update(self, x: float, y: float) -> bool:
+        """Feed the state after a step; True when the run is over."""
+        if self.counter is not None:
+            self.lap = self.counter.update(x, y)
+        if bool(self.track.is_outside(x, y)):
+            self.left = True
+        return self.left or (self.counter is not None and self.lap >= self.laps)
+
+    @property
+    def laps_completed(self) -> int:
+        return int(math.floor(self.lap + 1e-9))
+
+
+def summarize(log: DriveLog, track: Track, rule: StopRule, seconds_per_step: float = float("nan"),
+              extra: dict | None = None) -> ClosedLoopResult:
+    """Metrics of a closed-loop drive: lateral RMSE to the centre line, mean speed, laps."""
+    x, y = log.column("x"), log.column("y")
+    err = np.abs(np.asarray(track.distance_to_centerline(x, y), dtype=np.float64)) if len(x) else np.zeros(0)
+    vx = log.column("vx")
+    return ClosedLoopResult(log=log, laps_completed=rule.laps_completed, left_track=rule.left,
+                            rmse=float(np.sqrt(np.mean(err ** 2))) if err.size else float("nan"),
+                            mean_speed=float(np.mean(vx)) if len(vx) else 0.0,
+                            seconds_per_step=seconds_per_step, extra=dict(extra or {}))
+
+
 def run_closed_loop(track: Track, controller: DrivingController, estimator: LatentEstimator | None,
                     laps: int, max_time: float, params=None, gains=None, start_speed: float = 0.0,
                     progress: bool = False) -> ClosedLoopResult:
@@ -63,7 +97,7 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
     obs = sim.reset(vx=start_speed) if start_speed else sim.reset()
     pi = PiStep(gains, 10.0)
     log = DriveLog()
-    laps_counter = LapCounter(track, obs.x, obs.y)
+    rule = StopRule(track, laps, obs.x, obs.y)
     n = int(round(max_time / 0.1))
     steps = range(n)
     bar = None
@@ -72,7 +106,6 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
 
         bar = tqdm(steps, desc=f"drive {track.name}", unit="step", leave=False)
         steps = bar
-    left, lap = False, 0.0
     dca, vrefs, t_ctrl = [], [], 0.0
     for _ in steps:
         ns = sec_to_ns(obs.t)
@@ -90,19 +123,9 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
         dca.append(math.nan if d_ca is None else d_ca)
         vrefs.append(out.v_ref)
         obs = sim.step(out.steer, thr, brk)
-        lap = laps_counter.update(obs.x, obs.y)
-        if bool(track.is_outside(obs.x, obs.y)):
-            left = True
-            break
-        if lap >= laps:
+        if rule.update(obs.x, obs.y):
             break
         if bar is not None:
-            bar.set_postfix(lap=f"{lap:.2f}", v=f"{obs.vx:.1f}")
-    x, y = log.column("x"), log.column("y")
-    err = np.abs(np.asarray(track.distance_to_centerline(x, y), dtype=np.float64))
-    vx = log.column("vx")
-    return ClosedLoopResult(log=log, laps_completed=int(math.floor(lap + 1e-9)), left_track=left,
-                            rmse=float(np.sqrt(np.mean(err ** 2))) if err.size else float("nan"),
-                            mean_speed=float(np.mean(vx)) if vx.size else 0.0,
-                            seconds_per_step=t_ctrl / max(1, len(vx)),
-                            extra={"delta_c_alpha": np.asarray(dca), "v_ref": np.asarray(vrefs)})
+            bar.set_postfix(lap=f"{rule.lap:.2f}", v=f"{obs.vx:.1f}")
+    return summarize(log, track, rule, t_ctrl / max(1, len(log)),
+                     {"delta_c_alpha": np.asarray(dca), "v_ref": np.asarray(vrefs)})

@@ -100,6 +100,13 @@ class StatusRecord(NamedTuple):
     wall: float
 
 
+class StiffnessRecord(NamedTuple):
+    t_ns: int
+    c_alpha_rear: float
+    delta_c_alpha: float
+    wall: float
+
+
 class ClockRecord(NamedTuple):
     t_ns: int
     wall: float
@@ -118,6 +125,7 @@ TOPICS: dict[str, tuple[str, type]] = {
     "slip_angles": (c.TOPIC_GT_SLIP, Vector3Stamped),
     "wheels": (c.TOPIC_GT_WHEELS, JointState),
     "vehicle_status": (c.TOPIC_GT_STATUS, DiagnosticArray),
+    "cornering_stiffness": (c.TOPIC_EST_STIFFNESS, Vector3Stamped),
 }
 GROUND_TRUTH = ("front_axle_wrench", "rear_axle_wrench", "slip_angles", "wheels", "vehicle_status")
 DEFAULT_TOPICS = ("odom", "pedal_cmd", "steering_cmd", "v_des", "actuators", *GROUND_TRUTH)
@@ -208,6 +216,10 @@ class GraphMonitor(Node):
 
     _rec_front_axle_wrench = _wrench
     _rec_rear_axle_wrench = _wrench
+
+    @staticmethod
+    def _rec_cornering_stiffness(msg: Vector3Stamped, wall: float) -> StiffnessRecord:
+        return StiffnessRecord(c.stamp_to_ns(msg.header.stamp), msg.vector.x, msg.vector.y, wall)
 
     @staticmethod
     def _rec_slip_angles(msg: Vector3Stamped, wall: float) -> SlipRecord:

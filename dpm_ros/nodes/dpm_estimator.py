@@ -6,6 +6,11 @@ stamps) and publishes, stamped t_k: the latent lateral axle forces, the slip ang
 cornering-stiffness estimate and ΔCα (paper eq. 10).  It never reads ground truth.  Works live, in
 lockstep and on a replayed bag (odometry and commands from the bag, ``use_sim_time`` with /clock).
 
+Ordering: the estimate at t_k needs the commands that answered t_{k−1}, which travel on other
+topics than the odometry and may arrive after odometry t_k.  With ``wait_for_commands`` (default)
+the estimate for t_k waits for them; it is computed without them (history restarted) only if
+odometry t_{k+1} arrives first (the commander is gone or lost a message).
+
 Out-of-order or repeated odometry is answered again from a cache (same stamp) or ignored (older);
 a gap in the stamps restarts the history (missing rows filled with the current state).
 Non-finite odometry is not published on; the history restarts.
@@ -24,7 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import CommandError, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.common import INT, CommandError, NodeConfigError, NodeParams, ParamSpec
 
 NODE_NAME = "dpm_estimator"
 BUFFER = 64
@@ -40,6 +45,10 @@ Parameters: model ('dpm' = the shipped model, or a model file), c_alpha_threshol
 
 SPECS = (
     ParamSpec("model", "dpm", "'dpm' (the model shipped in the package) or the path of a DPM model file",
+              dynamic=False),
+    ParamSpec("threads", 1, "torch intra-op threads (1: the same floats as an in-process run)", kind=INT, lo=1,
+              hi=256, dynamic=False),
+    ParamSpec("wait_for_commands", True, "hold the estimate for t_k until the commands answering t_{k-1} are in",
               dynamic=False),
     ParamSpec("c_alpha_threshold", 110000.0, "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)", lo=0.0,
               lo_open=True, hi=1e8, unit="N/rad"),
@@ -57,6 +66,9 @@ class DpmEstimatorNode(Node):
         from dpm_ros.models.defaults import resolve_model
         from dpm_ros.models.io import ModelFileError
         from dpm_ros.models.latent_estimator import LatentEstimator
+        import torch
+
+        torch.set_num_threads(int(self.params["threads"]))
 
         try:
             model, _, where = resolve_model(self.params["model"])
@@ -68,6 +80,10 @@ class DpmEstimatorNode(Node):
         self._vdes: OrderedDict[int, float] = OrderedDict()
         self._last_ns = -1
         self._last_msgs: tuple | None = None
+        self._prev_odom_ns: int | None = None      # stamp of the last odometry estimated on
+        self._recorded: set[int] = set()           # stamps whose commands are in the history
+        self._pending: c.OdomState | None = None   # odometry waiting for the previous commands
+        self.wait_for_commands = bool(self.params["wait_for_commands"])
         self.latency_s = 0.0
         self.pub_front = self.create_publisher(WrenchStamped, c.TOPIC_EST_FRONT, c.STATE_QOS)
         self.pub_rear = self.create_publisher(WrenchStamped, c.TOPIC_EST_REAR, c.STATE_QOS)
@@ -90,9 +106,19 @@ class DpmEstimatorNode(Node):
 
     # ---- commands: pair (steering, v_des) with the odometry they answered -> history ----------
     def _try_record(self, ns: int) -> None:
+        if ns in self._recorded:                 # resent commands: already in the history
+            self._steer.pop(ns, None)
+            self._vdes.pop(ns, None)
+            return
         if ns in self._odom and ns in self._steer and ns in self._vdes:
             s = self._odom[ns]
             self.core.record_command(ns, (s.vx, s.vy, s.r), (self._steer.pop(ns), self._vdes.pop(ns)))
+            self._recorded.add(ns)
+            while len(self._recorded) > BUFFER:
+                self._recorded.discard(min(self._recorded))
+            if self._pending is not None and self._prev_odom_ns == ns:
+                pending, self._pending = self._pending, None
+                self._estimate(pending)
 
     def _on_steering(self, msg: JointState) -> None:
         try:
@@ -129,7 +155,21 @@ class DpmEstimatorNode(Node):
                                       throttle_duration_sec=5.0)
             self.core.history.reset()
             return
+        if self._pending is not None and ns == self._pending.t_ns:   # a resend while we wait
+            return
+        if self._pending is not None:            # the commands for the one before never came
+            pending, self._pending = self._pending, None
+            self._estimate(pending)
         self._remember(self._odom, ns, state)
+        if (self.wait_for_commands and self._prev_odom_ns is not None and self._prev_odom_ns not in self._recorded
+                and ns > self._prev_odom_ns):
+            self._pending = state
+            return
+        self._estimate(state)
+
+    def _estimate(self, state: c.OdomState) -> None:
+        ns = state.t_ns
+        self._prev_odom_ns = ns
         t0 = time.perf_counter()
         est = self.core.update(ns, (state.vx, state.vy, state.r))
         self.latency_s = time.perf_counter() - t0
