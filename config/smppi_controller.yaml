@@ -11,6 +11,7 @@ smppi_controller:
     risk_w1: 1.5                  # w1 of v_ref = v_max − w1·log(w2·ΔCα + w3) [m/s]
     risk_w2: 0.001                # w2 of the risk law [rad/N]
     risk_w3: 1.0                  # w3 of the risk law
+    risk_v_ref_rise: 0.5          # DPM-R: v_ref climbs back at most this fast (falls at once) [m/s²]
     track: circle                 # track of the cost map (config/tracks name or YAML path)
     samples: 1024                 # K: sampled sequences per iteration
     horizon: 30                   # T: steps of dt
@@ -30,7 +31,7 @@ smppi_controller:
     weight_speed: 1.0             # weight of (vx − v_ref)²
     seed: 0                       # seed of the sampling noise
     threads: 1                    # torch intra-op threads (0: torch default)
-    compile: false                # torch.compile the model step (faster after a compile of seconds)
+    compile: true                 # torch.compile the model step at start-up (≈5× faster; falls back to eager if it fails)
     wait_for_risk: true            # risk_aware: answer only with the estimate of the same stamp (lockstep)
     risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
     publish_rollouts: 0            # sampled rollouts published as markers (0: none)

@@ -1,58 +1,69 @@
-"""``dpm-ros demo``: the main job.
+"""``dpm-ros demo``: the main job — DPM-R drives the circular track at μ = 0.5 over the ROS graph.
 
-Until the SMPPI controller lands (issue [D]) this starts the simulator (lockstep), the PI low-level
-controller and the scripted profile driver as separate ROS processes, drives the demo profile on
-flat ground, prints a summary, writes the log CSV and a PNG under ``runs/demo/``, and checks
-that an in-process run of the same profile gives bit-identical states.
+Starts vehicle_simulator (lockstep), pi_controller, dpm_estimator, smppi_controller (the shipped
+DPM, risk-aware v_ref) and bag_recorder as separate processes, drives 2 laps (or until the car
+leaves the track), prints the tracking RMSE, laps completed and mean speed, and writes the bag,
+the log CSV and a trajectory PNG under ``runs/demo/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 from pathlib import Path
 
-from dpm_ros.cli.common import add_track_args, positive_float
+from dpm_ros.cli.common import positive_float
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the main job: the ROS graph drives a scripted profile",
+    p = sub.add_parser("demo", help="the main job: DPM-R drives 2 laps of the circle at μ 0.5 (ROS graph)",
                        description=__doc__)
-    add_track_args(p, default="flat_ground")
-    p.add_argument("--profile", default="demo", help="profile name or YAML path")
-    p.add_argument("--duration", type=positive_float, default=None, help="simulated seconds")
-    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder")
-    p.add_argument("--no-compare", action="store_true", help="skip the in-process comparison run")
+    p.add_argument("--mu", type=positive_float, default=0.5, help="road friction of the circle")
+    p.add_argument("--laps", type=int, default=2, help="laps to drive")
+    p.add_argument("--controller", choices=("dpmr", "dpm", "ffnn"), default="dpmr",
+                   help="dpmr: DPM + risk-aware v_ref (default); dpm / ffnn: fixed v_ref")
+    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (replaced)")
+    p.add_argument("--samples", type=int, default=None, help="SMPPI samples K (default: config/smppi_controller.yaml)")
     p.set_defaults(func=run)
 
 
+def controller_params(kind: str) -> dict:
+    """smppi_controller overrides for the paper's three controllers (everything else shared)."""
+    return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
+            "ffnn": {"model": "ffnn", "risk_aware": False}}[kind]
+
+
 def run(args: argparse.Namespace) -> int:
-    from dpm_ros.control.pi import load_pi_gains
-    from dpm_ros.control.profile import load_profile
-    from dpm_ros.experiments.drive_log import compare_logs, format_summary
-    from dpm_ros.experiments.graph_drive import GraphDriveConfig, run_graph_drive
-    from dpm_ros.experiments.plots import plot_drive
-    from dpm_ros.experiments.scripted_drive import ScriptedDriveConfig, run_scripted_drive
+    import time
+
+    from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
+    from dpm_ros.experiments.plots import plot_closed_loop
     from dpm_ros.track import load_track
 
-    profile = load_profile(args.profile)
-    duration = args.duration or profile.duration
-    track = load_track(args.track, mu=args.mu, corner_mu=args.corner_mu)
-    print(f"demo: vehicle_simulator (lockstep) + pi_controller + profile_driver on '{track.name}', "
-          f"{duration:.0f} s of profile '{profile.name}'")
-    run = run_graph_drive(GraphDriveConfig(track=args.track, mu=args.mu, corner_mu=args.corner_mu,
-                                           profile=profile, duration=duration, log_dir=args.out / "logs"))
-    log = run.log
-    print(f"graph run: {len(log)} steps in {run.wall_s:.1f} s wall ({run.rt_factor:.1f} x real time)")
-    print(format_summary(log.summary()))
-    args.out.mkdir(parents=True, exist_ok=True)
-    print(f"log:  {log.write_csv(args.out / 'drive.csv')}")
-    print(f"plot: {plot_drive(log, track, args.out / 'drive.png', title='dpm-ros demo (ROS graph, lockstep)')}")
-    if not args.no_compare:
-        ref = run_scripted_drive(ScriptedDriveConfig(track=track, profile=profile, duration=duration,
-                                                     gains=load_pi_gains()))
-        same, why = compare_logs(ref, log)
-        print(f"in-process run of the same profile: {'bit-identical' if same else 'DIFFERENT: ' + why} "
-              f"({len(log)} steps)")
-        if not same:
-            return 1
-    return 0
+    if args.laps < 1:
+        raise ValueError("--laps must be at least 1")
+    if args.out.exists():
+        shutil.rmtree(args.out)
+    args.out.mkdir(parents=True)
+    ctrl = controller_params(args.controller)
+    if args.samples:
+        ctrl["samples"] = int(args.samples)
+    max_time = 60.0 * args.laps
+    print(f"demo: {args.controller.upper()} on the circle (R 20 m) at μ {args.mu:g}, {args.laps} laps, lockstep ROS graph")
+    t0 = time.monotonic()
+    res = run_graph_closed_loop(GraphLoopConfig(track="circle", mu=args.mu, laps=args.laps, max_time=max_time,
+                                                controller=ctrl, estimator={} if ctrl["risk_aware"] else None,
+                                                bag=args.out / "bag", log_dir=args.out / "logs"), progress=True)
+    wall = time.monotonic() - t0
+    track = load_track("circle", mu=args.mu)
+    ok = res.laps_completed >= args.laps and not res.left_track
+    print(f"laps completed: {res.laps_completed}/{args.laps}{'  (left the track)' if res.left_track else ''}")
+    print(f"tracking RMSE:  {res.rmse:.3f} m (distance to the R = 20 m centre line)")
+    print(f"mean speed:     {res.mean_speed:.2f} m/s  (friction limit √(μgR) = {(args.mu * 9.81 * 20) ** 0.5:.2f} m/s)")
+    print(f"wall time:      {wall:.0f} s for {len(res.log)} steps")
+    print(f"bag:  {args.out / 'bag'}")
+    print(f"log:  {res.log.write_csv(args.out / 'drive.csv')}")
+    png = plot_closed_loop(res, track, args.out / "trajectory.png",
+                           title=f"dpm-ros demo: {args.controller.upper()} at μ = {args.mu:g}")
+    print(f"plot: {png}")
+    return 0 if ok else 1

@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import bag, bench, collect, demo, evaluate, sim, train
+from dpm_ros.cli import bag, bench, collect, demo, evaluate, profile_drive, sim, train
 
-SUBCOMMANDS = (sim, demo, bench, bag, collect, train, evaluate)
+SUBCOMMANDS = (sim, demo, profile_drive, bench, bag, collect, train, evaluate)
 
 
 class CliError(Exception):

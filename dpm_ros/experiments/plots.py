@@ -65,3 +65,50 @@ def plot_drive(log: DriveLog, track, path: str | Path, title: str = "") -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_closed_loop(result, track, path: str | Path, title: str = "") -> Path:
+    """Trajectory on the track (coloured by speed), speed with v_des, ΔCα and steering over time."""
+    import numpy as np
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    log = result.log
+    fig = plt.figure(figsize=(13, 7))
+    ax = fig.add_subplot(1, 2, 1)
+    try:
+        from dpm_ros.track.plot import plot_track
+
+        plot_track(track, ax=ax, colorbar=False)
+    except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
+        pass
+    sc = ax.scatter(log.column("x"), log.column("y"), c=log.column("vx"), s=4, cmap="plasma")
+    fig.colorbar(sc, ax=ax, label="vx [m/s]")
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{result.laps_completed} laps, RMSE {result.rmse:.2f} m, mean {result.mean_speed:.2f} m/s"
+                 + (" — left the track" if result.left_track else ""))
+    t = log.column("t")
+    ax = fig.add_subplot(3, 2, 2)
+    ax.plot(t, log.column("vx"), label="vx")
+    ax.plot(t, log.column("v_des"), "--", label="v_des")
+    if "v_ref" in result.extra and len(result.extra["v_ref"]) == len(t):
+        ax.plot(t, result.extra["v_ref"], ":", label="v_ref")
+    ax.set_ylabel("m/s")
+    ax.legend(loc="lower right")
+    ax = fig.add_subplot(3, 2, 4)
+    d = np.asarray(result.extra.get("delta_c_alpha", []), dtype=float)
+    if d.size == len(t) and np.isfinite(d).any():
+        ax.plot(t, d / 1000.0, "r-")
+    ax.set_ylabel("ΔCα [kN/rad]")
+    ax = fig.add_subplot(3, 2, 6)
+    ax.plot(t, log.column("steer_cmd"), "k-", label="δ command")
+    ax.set_ylabel("δ [rad]")
+    ax.set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -28,33 +28,68 @@ class ControlOutput:
 
 class DrivingController:
     def __init__(self, model: torch.nn.Module, costs: CostFunction, config: SMPPIConfig,
-                 risk: RiskSpeedLaw | None, v_ref: float) -> None:
-        """``risk`` None: fixed ``v_ref`` (the paper's FF-NN and DPM); else v_ref from ΔCα (DPM-R)."""
+                 risk: RiskSpeedLaw | None, v_ref: float, v_ref_rise: float = 0.5) -> None:
+        """``risk`` None: fixed ``v_ref`` (the paper's FF-NN and DPM); else v_ref from ΔCα (DPM-R).
+
+        DPM-R's v_ref falls at once when ΔCα rises but climbs back at most ``v_ref_rise`` [m/s²]:
+        ΔCα is 0 whenever the slip is too small to show the friction (on a straight, or between
+        two slides), and an instant return to v_max there makes the speed oscillate.
+        """
         self.model = model.to(device=config.device, dtype=getattr(torch, config.dtype)).eval()
         history = getattr(model, "config", None)
         self.history = StateHistory(length=history.history if history else 4, dt=config.dt)
         self.smppi = SMPPI(self.model, costs, config)
         self.risk = risk
         self.v_ref_fixed = float(v_ref)
+        self.v_ref_rise = float(v_ref_rise)
+        self._v_ref_prev: float | None = None
 
-    def enable_compile(self) -> None:
-        """Fuse the model's rollout step with ``torch.compile`` (first plan compiles: seconds)."""
-        import torch
+    def enable_compile(self) -> bool:
+        """Fuse the model step with ``torch.compile`` and compile it now (seconds) on a dummy plan.
 
-        step = getattr(self.model, "rollout_step", None)
-        if step is not None:
-            self.model.rollout_step = torch.compile(step, dynamic=False)
-        else:
-            self.smppi.model = torch.compile(self.model, dynamic=False)
+        Returns False (and stays eager) when compiling fails, e.g. without a C compiler.  The
+        sampling generator is re-seeded afterwards, so the warm-up leaves no trace in the results.
+        """
+        import logging
+
+        eager_step = getattr(self.model, "rollout_step", None)
+        eager_model = self.smppi.model
+        try:
+            if eager_step is not None:
+                self.model.rollout_step = torch.compile(eager_step, dynamic=False)
+            else:
+                self.smppi.model = torch.compile(self.model, dynamic=False)
+            self.warm_up()
+            return True
+        except Exception as err:  # noqa: BLE001 - any compiler failure: fall back to eager
+            logging.getLogger("dpm_ros").warning("torch.compile failed (%s); running eager", str(err).splitlines()[0][:200])
+            if eager_step is not None:
+                self.model.rollout_step = eager_step
+            self.smppi.model = eager_model
+            self.warm_up()
+            return False
+
+    def warm_up(self) -> None:
+        """One plan on a dummy state (compiles, allocates), then back to the initial state and seed."""
+        h = torch.zeros((self.history.length, 5), dtype=torch.float64)
+        h[:, 0] = h[:, 4] = 5.0
+        self.smppi.plan(h, torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64), 5.0)
+        self.smppi.reset()
+        self.smppi.gen.manual_seed(self.smppi.config.seed)
 
     def reset(self) -> None:
         self.history.reset()
         self.smppi.reset()
+        self._v_ref_prev = None
 
     def v_ref(self, delta_c_alpha: float | None) -> float:
         if self.risk is None:
             return self.v_ref_fixed
-        return self.risk(0.0 if delta_c_alpha is None else delta_c_alpha)
+        v = self.risk(0.0 if delta_c_alpha is None else delta_c_alpha)
+        if self._v_ref_prev is not None:
+            v = min(v, self._v_ref_prev + self.v_ref_rise * self.smppi.config.dt)
+        self._v_ref_prev = v
+        return v
 
     def step(self, stamp_ns: int, state, pose, delta_c_alpha: float | None = None,
              n_rollouts: int = 0) -> ControlOutput:

@@ -25,9 +25,10 @@ class RiskSpeedLaw:
             raise ValueError(f"need 0 ≤ v_min ≤ v_max, got {self.v_min}, {self.v_max}")
 
     def __call__(self, delta_c_alpha: float) -> float:
-        """v_ref [m/s] for a ΔCα [N/rad]; a non-finite or negative ΔCα counts as 0 (no evidence of risk)."""
+        """v_ref [m/s] for a ΔCα [N/rad]: negative counts as 0; NaN (no estimate) gives v_min (cautious)."""
         d = float(delta_c_alpha)
-        if not math.isfinite(d) or d < 0:
-            d = 0.0
+        if math.isnan(d):
+            return self.v_min
+        d = max(0.0, d)
         v = self.v_max - self.w1 * math.log(self.w2 * d + self.w3)
         return min(self.v_max, max(self.v_min, v))

@@ -28,8 +28,9 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "risk_w1": (_R.w1, "w1 of v_ref = v_max − w1·log(w2·ΔCα + w3)", "m/s"),
     "risk_w2": (_R.w2, "w2 of the risk law", "rad/N"),
     "risk_w3": (_R.w3, "w3 of the risk law", ""),
+    "risk_v_ref_rise": (0.5, "DPM-R: v_ref climbs back at most this fast (falls at once)", "m/s²"),
     "track": ("circle", "track of the cost map (config/tracks name or YAML path)", ""),
-    "samples": (_S.samples, "K: sampled sequences per iteration", ""),
+    "samples": (1024, "K: sampled sequences per iteration", ""),
     "horizon": (_S.horizon, "T: steps of dt", ""),
     "temperature": (_S.temperature, "λ of the path-integral weights", ""),
     "noise_steer_rate": (_S.noise_std[0], "std of the sampled steering rate", "rad/s"),
@@ -47,7 +48,7 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "weight_speed": (1.0, "weight of (vx − v_ref)²", ""),
     "seed": (_S.seed, "seed of the sampling noise", ""),
     "threads": (1, "torch intra-op threads (0: torch default)", ""),
-    "compile": (False, "torch.compile the model step (faster after a compile of seconds)", ""),
+    "compile": (True, "torch.compile the model step at start-up (≈5× faster; falls back to eager if it fails)", ""),
 }
 
 
@@ -100,15 +101,20 @@ def build_costs(v: dict[str, Any], track, device: str = "cpu"):
     return costs
 
 
-def build_controller(v: dict[str, Any], track, model=None, device: str = "cpu"):
-    """A :class:`DrivingController` from settings ``v`` (``model`` given: skip loading it)."""
+def build_controller(v: dict[str, Any], track, model=None, device: str = "cpu", compile_now: bool = True):
+    """A :class:`DrivingController` from settings ``v`` (``model`` given: skip loading it).
+
+    With ``compile`` set and ``compile_now`` False the caller runs ``enable_compile()`` itself
+    (the node does it in a worker thread, so it answers SIGINT while compiling).
+    """
     from dpm_ros.models.defaults import resolve_model
     from dpm_ros.mppi.controller import DrivingController
 
     if model is None:
         model, _, _ = resolve_model(str(v["model"]), device)
     ctl = DrivingController(model, build_costs(v, track, device), smppi_config(v, device),
-                            risk_law(v) if v["risk_aware"] else None, v_ref=float(v["v_ref"]))
-    if v["compile"]:
+                            risk_law(v) if v["risk_aware"] else None, v_ref=float(v["v_ref"]),
+                            v_ref_rise=float(v["risk_v_ref_rise"]))
+    if v["compile"] and compile_now:
         ctl.enable_compile()
     return ctl

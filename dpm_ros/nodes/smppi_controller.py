@@ -48,7 +48,7 @@ Parameters: see config/smppi_controller.yaml and msg_docs/smppi_controller.md.
 _RANGES: dict[str, dict[str, Any]] = {
     "v_ref": {"lo": 0.0, "hi": 40.0, "lo_open": True}, "risk_v_min": {"lo": 0.0, "hi": 40.0},
     "risk_w1": {"lo": 0.0, "lo_open": True, "hi": 100.0}, "risk_w2": {"lo": 0.0, "lo_open": True, "hi": 1.0},
-    "risk_w3": {"lo": 0.0, "lo_open": True, "hi": 1e6},
+    "risk_w3": {"lo": 0.0, "lo_open": True, "hi": 1e6}, "risk_v_ref_rise": {"lo": 0.0, "lo_open": True, "hi": 100.0},
     "samples": {"lo": 1, "hi": 65536}, "horizon": {"lo": 1, "hi": 200},
     "temperature": {"lo": 0.0, "lo_open": True, "hi": 1e9},
     "noise_steer_rate": {"lo": 0.0, "lo_open": True, "hi": 10.0}, "noise_accel": {"lo": 0.0, "lo_open": True, "hi": 50.0},
@@ -108,7 +108,7 @@ class SmppiControllerNode(Node):
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {p['model']!r}: {err}") from None
         self.values = p.values()
-        self.core = build_controller(self.values, self.track, model=model)
+        self.core = build_controller(self.values, self.track, model=model, compile_now=False)
         self.risk_aware = bool(p["risk_aware"])
         self.wait_for_risk = bool(p["wait_for_risk"])
         self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
@@ -116,6 +116,38 @@ class SmppiControllerNode(Node):
         self._latest_risk: tuple[int, float] | None = None
         self._last: tuple[int, JointState, TwistStamped] | None = None
         self.cycle_s = 0.0
+        self.where = where
+        if p["compile"]:
+            # Compile in a worker thread: the node stays responsive (SIGINT) meanwhile, and its topics
+            # appear only when it is ready, so a lockstep run never sees the eager warm-up floats.
+            import threading
+
+            self._ready = threading.Event()
+            threading.Thread(target=self._compile, daemon=True, name="smppi_compile").start()
+            from rclpy.clock import Clock, ClockType
+
+            # steady clock: with use_sim_time there is no /clock until the simulator runs
+            self._ready_timer = self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info("compiling the model step (torch.compile) ...")
+        else:
+            self._start()
+
+    def _compile(self) -> None:
+        ok = self.core.enable_compile()
+        self.compiled = ok
+        self._ready.set()
+
+    def _check_ready(self) -> None:
+        if self._ready.is_set():
+            self._ready_timer.cancel()
+            self.destroy_timer(self._ready_timer)
+            if not self.compiled:
+                self.get_logger().warning("torch.compile failed: running eager (slower)")
+            self._start()
+
+    def _start(self) -> None:
+        """Publishers and subscriptions: the node joins the control loop."""
+        p = self.params
         self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
         self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
         self.pub_path = self.create_publisher(Path, c.TOPIC_CTRL_PATH, c.STATE_QOS)
@@ -129,7 +161,7 @@ class SmppiControllerNode(Node):
         if p["publish_track"]:
             self.pub_track.publish(track_markers(self.track))
         mode = "DPM-R (risk-aware v_ref)" if self.risk_aware else f"fixed v_ref {p['v_ref']:g} m/s"
-        self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {where}; {mode}")
+        self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {self.where}; {mode}")
 
     def _on_change(self, names: set[str]) -> None:
         from dpm_ros.mppi.settings import build_costs, risk_law, smppi_config
@@ -142,6 +174,7 @@ class SmppiControllerNode(Node):
         if self.core.risk is not None:
             self.core.risk = risk_law(self.values)
         self.core.v_ref_fixed = float(self.values["v_ref"])
+        self.core.v_ref_rise = float(self.values["risk_v_ref_rise"])
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     @staticmethod
