@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dpm_ros.experiments.drive_log import DriveLog
+from dpm_ros.frames import as_transmitted
 from dpm_ros.experiments.scripted_drive import PiStep, log_row
 from dpm_ros.mppi.controller import DrivingController
 from dpm_ros.models.latent_estimator import LatentEstimator
@@ -109,7 +110,7 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
     dca, vrefs, t_ctrl = [], [], 0.0
     for _ in steps:
         ns = sec_to_ns(obs.t)
-        state, pose = (obs.vx, obs.vy, obs.r), (obs.x, obs.y, obs.yaw)
+        state, pose = (obs.vx, obs.vy, obs.r), (obs.x, obs.y, as_transmitted(obs.yaw))   # as over odometry
         d_ca = None
         if estimator is not None:
             d_ca = estimator.update(ns, state).delta_c_alpha

@@ -28,6 +28,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from dpm_ros import frames
+
 # ---- topic names (relative: they resolve under the node's namespace and can be remapped) ------
 TOPIC_CLOCK = "/clock"  # absolute: rclpy's TimeSource subscribes to exactly this name
 TOPIC_ODOM = "vehicle/odom"
@@ -124,15 +126,13 @@ def clock_msg(ns: int) -> Clock:
 # ---- orientation --------------------------------------------------------------------------------
 def yaw_to_quaternion(yaw: float) -> Quaternion:
     """Rotation about +z by ``yaw`` [rad] as a unit quaternion."""
-    half = 0.5 * yaw
-    return Quaternion(x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+    z, w = frames.yaw_to_quaternion_zw(yaw)
+    return Quaternion(x=0.0, y=0.0, z=z, w=w)
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
     """Yaw [rad, (-pi, pi]] of a quaternion (full formula, so tilted inputs give their heading)."""
-    siny = 2.0 * (q.w * q.z + q.x * q.y)
-    cosy = 1.0 - 2.0 * (q.y * q.y + q.z * q.z)
-    return math.atan2(siny, cosy)
+    return frames.quaternion_to_yaw(q.x, q.y, q.z, q.w)
 
 
 # ---- odometry -----------------------------------------------------------------------------------
