@@ -62,7 +62,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"controller must be dpmr, dpm or ffnn, got {kind!r}")
     track = str(cfg.get("track", "circle"))
     ctrl = {**controller_params(kind), "track": track, **(cfg.get("controller_params") or {})}
-    sim = {"mode": cfg.get("mode", "realtime"), "track": track, "max_duration": float(cfg.get("duration") or 0.0)}
+    # the simulator's first step waits until every odometry reader is matched (PI, controller, estimator,
+    # recorder), so a recording starts with t0
+    readers = 2 + bool(ctrl["risk_aware"]) + bool(cfg.get("record"))
+    sim = {"mode": cfg.get("mode", "realtime"), "track": track, "max_duration": float(cfg.get("duration") or 0.0),
+           "wait_for_subscribers": readers, "wait_for_all_outputs": bool(cfg.get("record"))}
     if cfg.get("mu") is not None:
         sim["mu"] = float(cfg["mu"])
     env = session_env()

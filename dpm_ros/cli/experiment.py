@@ -1,0 +1,86 @@
+"""``dpm-ros experiment circular|racetrack``: the paper's control experiments → results folder.
+
+Over the real ROS graph in lockstep by default; ``--in-process`` runs the same loop in this process
+(the same numbers, faster).  Writes ``results.json`` (one row per run), ``README.md``, plots and
+each run's log under ``runs/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _floats(t: str) -> list[float]:
+    return [float(v) for v in t.split(",") if v.strip()]
+
+
+def _ctrls(t: str) -> list[str]:
+    out = [v.strip() for v in t.split(",") if v.strip()]
+    if not out or any(v not in ("ffnn", "dpm", "dpmr") for v in out):
+        raise argparse.ArgumentTypeError(f"controllers are ffnn, dpm, dpmr; got {t!r}")
+    return out
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("experiment", help="the paper's control experiments (circular track, race track)",
+                       description=__doc__)
+    p.add_argument("name", choices=("circular", "racetrack"))
+    p.add_argument("--controllers", type=_ctrls, default=None, help="default: ffnn,dpm,dpmr (racetrack: dpm,dpmr)")
+    p.add_argument("--mu", type=_floats, default=None, help="circle friction levels (default 0.65,0.6,0.55,0.5,0.45,0.4)")
+    p.add_argument("--laps", type=int, default=10)
+    p.add_argument("--in-process", action="store_true", help="run in this process instead of over the ROS graph")
+    p.add_argument("--out", type=Path, default=None, help="default: results/<name>")
+    p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes'")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from dpm_ros.experiments import control_report as rep
+    from dpm_ros.experiments.control_experiments import Run, drive, save_run, summary_row, write_results
+    from dpm_ros.provenance import command_line, git_commit
+    from dpm_ros.track import load_track
+
+    if args.laps < 1:
+        raise ValueError("--laps must be ≥ 1")
+    out = args.out or Path("results") / args.name
+    if args.name == "circular":
+        ctrls = args.controllers or ["ffnn", "dpm", "dpmr"]
+        runs = [Run(c, "circle", mu, args.laps) for mu in (args.mu or [0.65, 0.6, 0.55, 0.5, 0.45, 0.4]) for c in ctrls]
+    else:
+        ctrls = args.controllers or ["dpm", "dpmr"]
+        runs = [Run(c, "racetrack_790", None, args.laps) for c in ctrls]
+    prov = {"command": command_line(args.argv), "git": git_commit(),
+            "mode": "in-process" if args.in_process else "ROS graph, lockstep"}
+    rows = []
+    for r in tqdm(runs, desc=f"experiment {args.name}", unit="run"):
+        res = drive(r, args.in_process, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=True)
+        save_run(out, r, res)
+        rows.append(summary_row(r, res, load_track(r.track, mu=r.mu)))
+        write_results(out, rows, prov, args.name)     # partial results survive an interrupted run
+        tqdm.write(f"{r.controller:>5} μ {r.mu}: {res.laps_completed}/{r.laps} laps, RMSE {res.rmse:.3f} m, "
+                   f"mean {res.mean_speed:.2f} m/s{' (left the track)' if res.left_track else ''}")
+    figs = []
+    notes = args.notes.read_text() if args.notes else ""
+    if args.name == "circular":
+        track = load_track("circle", mu=0.45)
+        mu_fig = 0.45 if any(r.mu == 0.45 for r in runs) else runs[-1].mu
+        if rep.plot_trajectories(out, rows, track, mu_fig, out / "trajectories.png"):
+            figs.append("trajectories.png")
+        if rep.plot_speed_traces(out, rows, mu_fig, out / "speed_and_risk.png"):
+            figs.append("speed_and_risk.png")
+        title = "Circular track (paper Table I, Fig. 9)"
+    else:
+        track = load_track("racetrack_790")
+        mu_fig = None
+        if rep.plot_trajectories(out, rows, track, None, out / "trajectories.png"):
+            figs.append("trajectories.png")
+        if rep.plot_speed_traces(out, rows, None, out / "speed_and_risk.png"):
+            figs.append("speed_and_risk.png")
+        title = "Race track, 790 m, μ 1.0 / 0.4 (paper Figs. 10-11)"
+    doc = {"runs": rows, **prov}
+    rep.write_readme(out, doc, title, figs, notes)
+    print(f"experiment: wrote {out / 'results.json'} and {out / 'README.md'}")
+    return 0

@@ -1,0 +1,101 @@
+"""The paper's control experiments (Sec. VI-B): circular track (Table I, Fig. 9) and race track
+(Figs. 10-11), in-process or over the lockstep ROS graph (same numbers, see the tests).
+
+All controllers share ``config/smppi_controller.yaml``; they differ only in ``model`` and
+``risk_aware`` (:func:`dpm_ros.cli.demo.controller_params`).  Nothing is tuned per controller.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+V_MAX = 11.11           # 40 km/h
+CIRCLE_R = 20.0
+G = 9.81
+
+
+@dataclass(frozen=True)
+class Run:
+    controller: str     # ffnn | dpm | dpmr
+    track: str
+    mu: float | None
+    laps: int
+
+
+def controller_params(kind: str) -> dict:
+    return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
+            "ffnn": {"model": "ffnn", "risk_aware": False}}[kind]
+
+
+def lap_time_budget(track) -> float:
+    """Simulated seconds allowed per lap: the lap at 3 m/s (a run that crawls slower is stopped)."""
+    return float(track.length) / 3.0
+
+
+def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Path | None = None,
+          progress: bool = False):
+    """One run → :class:`~dpm_ros.experiments.closed_loop.ClosedLoopResult`."""
+    from dpm_ros.track import load_track
+
+    track = load_track(run.track, mu=run.mu)
+    ctrl = {**controller_params(run.controller), **(overrides or {})}
+    max_time = run.laps * lap_time_budget(track)
+    if in_process:
+        import torch
+
+        from dpm_ros.experiments.closed_loop import run_closed_loop
+        from dpm_ros.models.defaults import load_default_model
+        from dpm_ros.models.latent_estimator import LatentEstimator
+        from dpm_ros.mppi.settings import build_controller, load_controller_settings
+        from dpm_ros.paths import config_file
+
+        torch.set_num_threads(1)
+        v = load_controller_settings(overrides={**ctrl, "track": run.track})
+        est = None
+        if ctrl["risk_aware"]:
+            import yaml
+
+            est_cfg = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())["dpm_estimator"]["ros__parameters"]
+            est = LatentEstimator(load_default_model("dpm")[0], float(est_cfg["c_alpha_threshold"]))
+        return run_closed_loop(track, build_controller(v, track), est, laps=run.laps, max_time=max_time,
+                               progress=progress)
+    from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
+
+    return run_graph_closed_loop(GraphLoopConfig(track=run.track, mu=run.mu, laps=run.laps, max_time=max_time,
+                                                 controller=ctrl, estimator={} if ctrl["risk_aware"] else None,
+                                                 log_dir=log_dir), progress=progress)
+
+
+def summary_row(run: Run, res, track) -> dict:
+    limit = math.sqrt(run.mu * G * CIRCLE_R) if track.kind == "circle" and run.mu else float("nan")
+    ref = min(V_MAX, limit) if math.isfinite(limit) else V_MAX
+    row = {"controller": run.controller, "track": run.track, "mu": run.mu, "laps_completed": res.laps_completed,
+           "laps_total": run.laps, "left_track": res.left_track, "rmse": res.rmse, "mean_speed": res.mean_speed,
+           "mean_speed_ratio": res.mean_speed / ref, "friction_limit_speed": limit, "steps": len(res.log),
+           "seconds_per_step": res.seconds_per_step}
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def save_run(out_dir: Path, run: Run, res) -> Path:
+    """The run's log as CSV (plus ΔCα and v_ref columns) under ``out_dir/runs``."""
+    path = out_dir / "runs" / f"{run.controller}_{run.track}_mu{run.mu}.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    res.log.write_csv(path)
+    for key in ("delta_c_alpha", "v_ref"):
+        arr = np.asarray(res.extra.get(key, []), dtype=float)
+        if arr.size == len(res.log):
+            np.savetxt(path.with_suffix(f".{key}.csv"), arr, fmt="%.6g")
+    return path
+
+
+def write_results(out_dir: Path, rows: list[dict], provenance: dict, name: str) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    doc = {"runs": rows, **provenance}
+    path = out_dir / "results.json"
+    path.write_text(json.dumps(doc, indent=1))
+    return path
