@@ -25,7 +25,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--skip-graph", action="store_true", help="only the in-process figure")
     s.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     s.set_defaults(func=run_sim)
+    c = bsub.add_parser("controller", help="ms per SMPPI iteration with the DPM, vs pytorch_mppi's SMPPI")
+    c.add_argument("--K", type=lambda t: [int(v) for v in t.split(",")], default=[256, 1024, 2048, 4096, 8192])
+    c.add_argument("--T", type=int, default=30)
+    c.add_argument("--iters", type=int, default=10, help="timed iterations per K (median reported)")
+    c.add_argument("--threads", type=int, default=2)
+    c.add_argument("--eager", action="store_true", help="do not torch.compile our model step")
+    c.add_argument("--no-peer", action="store_true", help="skip pytorch_mppi (pip install pytorch-mppi)")
+    c.add_argument("--json", type=Path, default=None)
+    c.set_defaults(func=run_controller)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
+
+
+def run_controller(args: argparse.Namespace) -> int:
+    from dpm_ros.mppi.bench import run_bench
+
+    peer = not args.no_peer
+    if peer:
+        try:
+            import pytorch_mppi  # noqa: F401
+        except ImportError:
+            raise RuntimeError("pytorch_mppi is not installed (pip install pytorch-mppi, or --no-peer)") from None
+    res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(res, indent=1))
+        print(f"bench: wrote {args.json}")
+    return 0
 
 
 def bench_in_process(seconds: float) -> float:

@@ -88,6 +88,19 @@ def node_command(
     return cmd
 
 
+def _default_stop_signals() -> None:
+    """In the child before exec: SIGINT/SIGTERM back to their defaults.
+
+    A shell starts background jobs (``dpm-ros up &``) with SIGINT ignored, and an ignored signal
+    stays ignored across exec — the nodes would then only die by SIGKILL and a recorder could not
+    finalize its bag.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 class NodeProcess:
     """One started node: its Popen, process group and log file."""
 
@@ -99,7 +112,7 @@ class NodeProcess:
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in wait()/stop()
         self.popen = subprocess.Popen(
             argv, env=dict(env), cwd=cwd, stdin=subprocess.DEVNULL, stdout=self._log,
-            stderr=subprocess.STDOUT, start_new_session=True,
+            stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_default_stop_signals,
         )
         self.pgid = self.popen.pid  # start_new_session: the child leads its own group
 

@@ -1,0 +1,126 @@
+"""Controller benchmark: ms per SMPPI iteration, ours vs ``pytorch_mppi.SMPPI``, same model and costs.
+
+Both optimise the same problem on the circle: the shipped DPM as dynamics, the Track + Slip +
+Speed critics of ``config/smppi_controller.yaml``, K samples, T steps.  pytorch_mppi sees the
+model through a ``dynamics(state, action)`` whose state is the flattened H-step history plus the
+pose, and a ``running_cost(state, action)`` made of the same critics.  The FLOP bound is the MLP's
+GEMM work (2·K·T·Σ fan_in·fan_out) at the GEMM rate measured in the same run.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import torch
+
+from dpm_ros.mppi.costs import CostContext
+from dpm_ros.mppi.rollout import Trajectories
+
+
+def gemm_gflops(n: int = 1024, reps: int = 20) -> float:
+    """Sustained float32 GEMM rate [GFLOP/s] with the current torch thread count."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(3):
+        a @ b
+    t = time.perf_counter()
+    for _ in range(reps):
+        a @ b
+    return 2 * n ** 3 * reps / (time.perf_counter() - t) / 1e9
+
+
+def mlp_flops(model, k: int, t: int) -> float:
+    lin = [m for m in model.modules() if isinstance(m, torch.nn.Linear)]
+    return 2.0 * k * t * sum(m.in_features * m.out_features for m in lin)
+
+
+def _time(fn, iters: int) -> float:
+    fn()
+    fn()
+    out = []
+    for _ in range(iters):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return 1000.0 * statistics.median(out)
+
+
+def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool) -> float:
+    from dpm_ros.mppi.settings import build_controller
+
+    v = {**settings, "samples": k, "horizon": t, "compile": compile_}
+    ctl = build_controller(v, track)
+    h = torch.zeros(4, 5, dtype=torch.float64)
+    h[:, 0] = h[:, 4] = 7.0
+    pose = torch.tensor([20.0, 0.0, 1.5708], dtype=torch.float64)
+    return _time(lambda: ctl.smppi.plan(h, pose, 8.0), iters)
+
+
+def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int) -> float:
+    from pytorch_mppi import SMPPI
+
+    from dpm_ros.mppi.settings import build_costs
+
+    costs = build_costs(settings, track)
+    model = model.float().eval()
+    dt = 0.1
+    ctx = CostContext(v_ref=8.0)
+
+    def dynamics(state, action):
+        hist = state[:, :20].reshape(-1, 4, 5).clone()
+        hist[:, 0, 3:] = action
+        x_next = hist[:, 0, :3] + model(hist)
+        px, py, yaw = state[:, 20], state[:, 21], state[:, 22]
+        vx, vy, r = x_next[:, 0], x_next[:, 1], x_next[:, 2]
+        yaw_n = yaw + r * dt
+        px_n = px + (vx * torch.cos(yaw_n) - vy * torch.sin(yaw_n)) * dt
+        py_n = py + (vx * torch.sin(yaw_n) + vy * torch.cos(yaw_n)) * dt
+        newest = torch.cat([x_next, action], dim=1)[:, None]
+        hist = torch.cat([newest, hist[:, :3]], dim=1)
+        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1)], 1)
+
+    def running_cost(state, action):
+        traj = Trajectories(state[:, 20:21], state[:, 21:22], state[:, 22:23], state[:, 0:1], state[:, 1:2], state[:, 2:3])
+        return costs(traj, ctx)
+
+    s0 = torch.zeros(23)
+    s0[0:20:5] = 7.0
+    s0[4:20:5] = 7.0
+    s0[20], s0[22] = 20.0, 1.5708
+    noise = torch.diag(torch.tensor([settings["noise_steer_rate"], settings["noise_accel"]]) ** 2)
+    ctl = SMPPI(dynamics, running_cost, 23, noise, num_samples=k, horizon=t, lambda_=float(settings["temperature"]),
+                u_min=torch.tensor([-settings["steer_rate_limit"], -settings["accel_limit"]]),
+                u_max=torch.tensor([settings["steer_rate_limit"], settings["accel_limit"]]),
+                action_min=torch.tensor([-settings["steer_limit"], 0.0]),
+                action_max=torch.tensor([settings["steer_limit"], settings["speed_max"]]),
+                w_action_seq_cost=1.0, delta_t=dt)
+    return _time(lambda: ctl.command(s0), iters)
+
+
+def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, threads: int = 2,
+              peer: bool = True, progress: bool = True) -> dict:
+    import platform
+
+    from dpm_ros.models.defaults import load_default_model
+    from dpm_ros.mppi.settings import load_controller_settings
+    from dpm_ros.track import load_track
+
+    torch.set_num_threads(threads)
+    settings = load_controller_settings(overrides={"threads": threads, "model": "dpm"})
+    track = load_track("circle", mu=0.5)
+    model, _ = load_default_model("dpm")
+    rate = gemm_gflops()
+    rows = []
+    for k in ks:
+        ours = bench_ours(settings, track, k, t, iters, compile_)
+        theirs = bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, iters) if peer else None
+        bound = mlp_flops(model, k, t) / (rate * 1e9) * 1000.0
+        row = {"K": k, "T": t, "device": "cpu", "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
+               "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None, "flop_bound_ms": bound,
+               "percent_of_flop_bound": 100.0 * bound / ours}
+        rows.append(row)
+        if progress:
+            print(f"K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×)" if theirs else "")
+                  + f"   FLOP bound {bound:5.1f} ms ({100 * bound / ours:.0f} %)", flush=True)
+    return {"rows": rows, "machine": {"processor": platform.processor() or platform.machine(),
+                                       "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate}}
