@@ -31,7 +31,9 @@ test: $(STAMP)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 bench: $(STAMP)
+	$(VENV)/bin/python -m pip install --quiet -e ".[bench]"
 	$(VENV)/bin/dpm-ros bench sim
+	$(VENV)/bin/dpm-ros bench controller --json results/bench/controller.json
 
 # The estimation experiment (issue [C]): data, 3 seeds of FF-NN, DPM, the paper-faithful DPM and the DPM
 # without the physics guard,
