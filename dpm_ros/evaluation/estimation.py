@@ -205,5 +205,15 @@ def _figures_of_first_dpm(m: LoadedModel, lat: dict, val: SplitArrays, val_eps, 
                              {"front": lat["fy_front"][first], "rear": lat["fy_rear"][first]},
                              out_dir / "latent_forces.png", title=f"latent Fy vs ground truth — {ep.name} (seed {m.seed})")
     plots.plot_cornering_stiffness(t, lat["c_alpha_rear"][first], val.truth["mu_min"][first],
-                                   lat["alpha_rear"][first], m.model.config.c_alpha_threshold,
+                                   lat["alpha_rear"][first], estimator_threshold(),
                                    out_dir / "cornering_stiffness.png")
+
+
+def estimator_threshold() -> float:
+    """C_α,th the dpm_estimator node uses (config/dpm_estimator.yaml): ΔCα in Fig. 8 is what DPM-R sees."""
+    import yaml
+
+    from dpm_ros.paths import config_file
+
+    doc = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())
+    return float(doc["dpm_estimator"]["ros__parameters"]["c_alpha_threshold"])

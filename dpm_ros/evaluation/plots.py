@@ -63,16 +63,18 @@ def plot_latent_forces(t: np.ndarray, truth: dict[str, np.ndarray], est: dict[st
 def plot_cornering_stiffness(t: np.ndarray, c_alpha: np.ndarray, mu: np.ndarray, alpha_r: np.ndarray,
                              threshold: float, path: Path) -> Path:
     """Rear cornering-stiffness estimate (log scale) with the true μ and the rear slip angle (Fig. 8)."""
-    fig, axes = plt.subplots(3, 1, figsize=(12, 7), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(12, 9), sharex=True)
     axes[0].semilogy(t, np.clip(np.abs(c_alpha), 1.0, None), "r-", lw=1, label="|Cα,r| estimate")
     axes[0].axhline(threshold, color="k", ls=":", label="Cα,th")
     axes[0].set_ylabel("Cα,r [N/rad]")
     axes[0].legend(loc="lower right")
-    axes[1].plot(t, mu, "k-")
-    axes[1].set_ylabel("true μ (min of wheels)")
-    axes[2].plot(t, np.degrees(alpha_r), "b-", lw=1)
-    axes[2].set_ylabel("α_r [deg]")
-    axes[2].set_xlabel("t [s]")
+    axes[1].plot(t, np.maximum(0.0, threshold - c_alpha) / 1000.0, "m-", lw=1)
+    axes[1].set_ylabel("ΔCα [kN/rad]")
+    axes[2].plot(t, mu, "k-")
+    axes[2].set_ylabel("true μ (min of wheels)")
+    axes[3].plot(t, np.degrees(alpha_r), "b-", lw=1)
+    axes[3].set_ylabel("α_r [deg]")
+    axes[3].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
     fig.suptitle("rear cornering stiffness along the validation drive")

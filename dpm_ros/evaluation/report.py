@@ -61,6 +61,7 @@ def write_readme(results: dict, out_dir: Path) -> Path:
               f"Median estimate on μ = 1.0 road: {c['dry_median']:.0f} N/rad. On every corner with μ ≤ 0.55 the "
               f"10th-percentile estimate falls to at most {c['drop']:.2f}× that, and on the dry road after each "
               f"such corner it is back to at least {c['recovery']:.2f}× (means over seeds).", "",
+              "ΔCα in the figure uses the dpm_estimator's C_α,th (`config/dpm_estimator.yaml`), i.e. what DPM-R sees.", "",
               "![cornering stiffness](cornering_stiffness.png)", ""]
     L += ["## Open-loop prediction over a 3 s horizon", "",
           "Fed their own predictions and the recorded actions (what SMPPI relies on); RMSE of the state.", "",
