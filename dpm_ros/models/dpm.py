@@ -160,6 +160,20 @@ class DeepPacejkaModel(nn.Module):
             slip_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
         return torch.stack((vx - vx0, vy - vy0, r - r0), dim=-1), latent, slip_next
 
+    def latent(self, history: torch.Tensor) -> Latent:
+        """The latent read-out at x_t only (no bicycle integration): what the estimator needs."""
+        cfg, veh = self.config, self.config.vehicle
+        coeffs = self.coefficients(self.trunk(self.input_norm(history.reshape(history.shape[0], -1))))
+        if cfg.relaxation:
+            a_f, a_r = self._transient_slip_at_t(history)
+        else:
+            x = history[:, 0]
+            delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)
+            a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], delta, veh.lf, veh.lr, cfg.low_speed)
+        fy_f = pacejka(a_f, coeffs[:, 1], coeffs[:, 2], coeffs[:, 3], coeffs[:, 4], veh.fz_front)
+        fy_r = pacejka(a_r, coeffs[:, 5], coeffs[:, 6], coeffs[:, 7], coeffs[:, 8], veh.fz_rear)
+        return self._latent(fy_f, fy_r, coeffs[:, 0], a_f, a_r, coeffs)
+
     def rollout_step(self, history: torch.Tensor, carry):
         """One prediction inside a rollout: residual and the carried transient slip for the next step.
 

@@ -43,10 +43,10 @@ class LatentEstimator:
         """The command (δ, v_des) that answered the state at ``stamp_ns``."""
         self.history.push(stamp_ns, state, action)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def update(self, stamp_ns: int, state) -> LatentEstimate:
         window = torch.as_tensor(self.history.window(stamp_ns, state), dtype=self._dtype)[None]
-        _, lat = self.model.forward_latent(window)
+        lat = self.model.latent(window)
         c_alpha = float(lat.c_alpha_rear[0])
         return LatentEstimate(float(lat.fy_front[0]), float(lat.fy_rear[0]), float(lat.alpha_front[0]),
                               float(lat.alpha_rear[0]), c_alpha, max(0.0, self.c_alpha_threshold - c_alpha),

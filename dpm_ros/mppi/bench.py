@@ -97,6 +97,20 @@ def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int)
     return _time(lambda: ctl.command(s0), iters)
 
 
+def bench_estimator(iters: int = 200) -> float:
+    """ms per estimator step (one DPM forward on the H-step history) — the estimator node's work."""
+    import numpy as np
+
+    from dpm_ros.models.defaults import load_default_model
+    from dpm_ros.models.latent_estimator import LatentEstimator
+
+    est = LatentEstimator(load_default_model("dpm")[0])
+    state = np.array([7.0, 0.1, 0.3])
+    for k in range(4):
+        est.record_command(k * 100_000_000, state, (0.15, 7.0))
+    return _time(lambda: est.update(400_000_000, state), iters)
+
+
 def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, threads: int = 2,
               peer: bool = True, progress: bool = True) -> dict:
     import platform
@@ -122,5 +136,8 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
         if progress:
             print(f"K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×)" if theirs else "")
                   + f"   FLOP bound {bound:5.1f} ms ({100 * bound / ours:.0f} %)", flush=True)
-    return {"rows": rows, "machine": {"processor": platform.processor() or platform.machine(),
+    est_ms = bench_estimator()
+    if progress:
+        print(f"estimator step: {est_ms:.2f} ms", flush=True)
+    return {"rows": rows, "estimator_ms": est_ms, "machine": {"processor": platform.processor() or platform.machine(),
                                        "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate}}

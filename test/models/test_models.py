@@ -234,3 +234,13 @@ def test_meta_with_non_json_values_still_loads_weights_only(tmp_path):
     path = save_model(m, tmp_path / "m.pt", meta={"torch": torch.__version__, "n": np.int64(3), "p": tmp_path})
     _, meta = load_model(path)
     assert meta == {"torch": str(torch.__version__), "n": "3", "p": str(tmp_path)}
+
+
+@pytest.mark.parametrize("kw", [{}, {"substeps": 3, "steering": "learned_lag"}, {"relaxation": True, "substeps": 2}])
+def test_latent_only_path_equals_the_forward_read_out(kw):
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, **kw)).double()
+    h = history(16)
+    _, full = m.forward_latent(h)
+    fast = m.latent(h)
+    for a, b in zip(full, fast):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
