@@ -32,6 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--in-process", action="store_true", help="run in this process instead of over the ROS graph")
     p.add_argument("--out", type=Path, default=None, help="default: results/<name>")
     p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes'")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a smppi_controller setting for every controller alike (YAML value), e.g. samples=512")
+    p.add_argument("--report-only", action="store_true",
+                   help="rebuild README and plots from an existing results.json and run logs (no driving)")
     p.set_defaults(func=run)
 
 
@@ -54,9 +58,29 @@ def run(args: argparse.Namespace) -> int:
         runs = [Run(c, "racetrack_790", None, args.laps) for c in ctrls]
     prov = {"command": command_line(args.argv), "git": git_commit(),
             "mode": "in-process" if args.in_process else "ROS graph, lockstep"}
+    import yaml
+
+    overrides = {}
+    for item in args.set:
+        if "=" not in item:
+            raise ValueError(f"--set wants NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        overrides[k.strip()] = yaml.safe_load(v)
+    if overrides:
+        from dpm_ros.mppi.settings import load_controller_settings
+
+        load_controller_settings(overrides=overrides)          # unknown names fail now, not after an hour
+        prov["overrides"] = overrides
     rows = []
-    for r in tqdm(runs, desc=f"experiment {args.name}", unit="run"):
-        res = drive(r, args.in_process, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=True)
+    if args.report_only:
+        import json
+
+        doc = json.loads((out / "results.json").read_text())
+        rows = doc["runs"]
+        prov = {k: v for k, v in doc.items() if k != "runs"}
+        runs = [Run(r["controller"], r["track"], r["mu"], r["laps_total"]) for r in rows]
+    for r in tqdm([] if args.report_only else runs, desc=f"experiment {args.name}", unit="run"):
+        res = drive(r, args.in_process, overrides=overrides, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=True)
         save_run(out, r, res)
         rows.append(summary_row(r, res, load_track(r.track, mu=r.mu)))
         write_results(out, rows, prov, args.name)     # partial results survive an interrupted run

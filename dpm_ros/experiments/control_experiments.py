@@ -89,7 +89,7 @@ def save_run(out_dir: Path, run: Run, res) -> Path:
     for key in ("delta_c_alpha", "v_ref"):
         arr = np.asarray(res.extra.get(key, []), dtype=float)
         if arr.size == len(res.log):
-            np.savetxt(path.with_suffix(f".{key}.csv"), arr, fmt="%.6g")
+            np.savetxt(str(path)[:-4] + f".{key}.csv", arr, fmt="%.6g")
     return path
 
 

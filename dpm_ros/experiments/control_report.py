@@ -58,10 +58,10 @@ def plot_speed_traces(out_dir: Path, rows: list[dict], mu: float, path: Path) ->
         return None
     fig, axes = plt.subplots(2, 1, figsize=(12, 6), sharex=True)
     for r in sel:
-        base = out_dir / "runs" / f"{r['controller']}_{r['track']}_mu{r['mu']}"
-        log = np.genfromtxt(base.with_suffix(".csv"), delimiter=",", names=True)
+        base = str(out_dir / "runs" / f"{r['controller']}_{r['track']}_mu{r['mu']}")
+        log = np.genfromtxt(base + ".csv", delimiter=",", names=True)
         axes[0].plot(log["t"], log["vx"], label=NAMES[r["controller"]])
-        dca = base.with_suffix(".delta_c_alpha.csv")
+        dca = Path(base + ".delta_c_alpha.csv")
         if dca.is_file():
             d = np.loadtxt(dca)
             if np.isfinite(d).any():
