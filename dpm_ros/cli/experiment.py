@@ -34,16 +34,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes'")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a smppi_controller setting for every controller alike (YAML value), e.g. samples=512")
+    p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (each deterministic, 1 torch thread)")
     p.add_argument("--report-only", action="store_true",
                    help="rebuild README and plots from an existing results.json and run logs (no driving)")
     p.set_defaults(func=run)
+
+
+def _drive_and_save(r, in_process: bool, overrides: dict, out: Path, progress: bool = False) -> dict:
+    """One run → its summary row (its log saved under ``out/runs``); a top-level function for worker processes."""
+    from tqdm import tqdm
+
+    from dpm_ros.experiments.control_experiments import drive, save_run, summary_row
+    from dpm_ros.track import load_track
+
+    res = drive(r, in_process, overrides=overrides, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=progress)
+    save_run(out, r, res)
+    tqdm.write(f"{r.controller:>5} μ {r.mu}: {res.laps_completed}/{r.laps} laps, RMSE {res.rmse:.3f} m, "
+               f"mean {res.mean_speed:.2f} m/s{' (left the track)' if res.left_track else ''}")
+    return summary_row(r, res, load_track(r.track, mu=r.mu))
 
 
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from dpm_ros.experiments import control_report as rep
-    from dpm_ros.experiments.control_experiments import Run, drive, save_run, summary_row, write_results
+    from dpm_ros.experiments.control_experiments import Run, write_results
     from dpm_ros.provenance import command_line, git_commit
     from dpm_ros.track import load_track
 
@@ -79,13 +94,20 @@ def run(args: argparse.Namespace) -> int:
         rows = doc["runs"]
         prov = {k: v for k, v in doc.items() if k != "runs"}
         runs = [Run(r["controller"], r["track"], r["mu"], r["laps_total"]) for r in rows]
-    for r in tqdm([] if args.report_only else runs, desc=f"experiment {args.name}", unit="run"):
-        res = drive(r, args.in_process, overrides=overrides, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=True)
-        save_run(out, r, res)
-        rows.append(summary_row(r, res, load_track(r.track, mu=r.mu)))
-        write_results(out, rows, prov, args.name)     # partial results survive an interrupted run
-        tqdm.write(f"{r.controller:>5} μ {r.mu}: {res.laps_completed}/{r.laps} laps, RMSE {res.rmse:.3f} m, "
-                   f"mean {res.mean_speed:.2f} m/s{' (left the track)' if res.left_track else ''}")
+    todo = [] if args.report_only else runs
+    if args.jobs > 1 and len(todo) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
+            futures = [pool.submit(_drive_and_save, r, args.in_process, overrides, out) for r in todo]
+            for fut in tqdm(futures, desc=f"experiment {args.name}", unit="run"):
+                rows.append(fut.result())
+                write_results(out, rows, prov, args.name)
+    else:
+        for r in tqdm(todo, desc=f"experiment {args.name}", unit="run"):
+            rows.append(_drive_and_save(r, args.in_process, overrides, out, progress=True))
+            write_results(out, rows, prov, args.name)     # partial results survive an interrupted run
     figs = []
     notes = args.notes.read_text() if args.notes else ""
     if args.name == "circular":
