@@ -72,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
         ctrls = args.controllers or ["dpm", "dpmr"]
         runs = [Run(c, "racetrack_790", None, args.laps) for c in ctrls]
     prov = {"command": command_line(args.argv), "git": git_commit(),
-            "mode": "in-process" if args.in_process else "ROS graph, lockstep"}
+            "mode": "in-process" if args.in_process else "ROS graph, lockstep",
+            **({"track": "racetrack"} if args.name == "racetrack" else {})}
     import yaml
 
     overrides = {}

@@ -15,7 +15,7 @@ NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpmr": "DPM-R"}
 
 def table(rows: list[dict]) -> list[str]:
     ctrls = [c for c in ("ffnn", "dpm", "dpmr") if any(r["controller"] == c for r in rows)]
-    mus = sorted({r["mu"] for r in rows}, reverse=True)
+    mus = sorted({r["mu"] for r in rows}, key=lambda m: -1.0 if m is None else m, reverse=True)
     head = "| μ | " + " | ".join(f"{NAMES[c]} RMSE [m] | {NAMES[c]} laps | {NAMES[c]} mean v [m/s]" for c in ctrls) + " |"
     lines = [head, "|---|" + "---|---|---|" * len(ctrls)]
     for mu in mus:
@@ -27,7 +27,7 @@ def table(rows: list[dict]) -> list[str]:
                 continue
             cells += [f"{r['rmse']:.3f}", f"{r['laps_completed']}/{r['laps_total']}" + (" (left)" if r["left_track"] else ""),
                       f"{r['mean_speed']:.2f} ({100 * r['mean_speed_ratio']:.0f} %)"]
-        lines.append(f"| {mu:g} | " + " | ".join(cells) + " |")
+        lines.append(f"| {'track' if mu is None else format(mu, 'g')} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -45,7 +45,7 @@ def plot_trajectories(out_dir: Path, rows: list[dict], track, mu: float, path: P
         ax.plot(log["x"], log["y"], "r-", lw=0.8)
         ax.set_aspect("equal")
         ax.set_title(f"{NAMES[r['controller']]}: {r['laps_completed']}/{r['laps_total']} laps, RMSE {r['rmse']:.2f} m")
-    fig.suptitle(f"circular track at μ = {mu:g}")
+    fig.suptitle(f"circular track at μ = {mu:g}" if mu is not None else f"{track.name} (μ 1.0 / 0.4 patches)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -70,7 +70,7 @@ def plot_speed_traces(out_dir: Path, rows: list[dict], mu: float, path: Path) ->
     axes[0].legend()
     axes[1].set_ylabel("ΔCα [kN/rad]")
     axes[1].set_xlabel("t [s]")
-    fig.suptitle(f"speed and ΔCα at μ = {mu:g}")
+    fig.suptitle(f"speed and ΔCα at μ = {mu:g}" if mu is not None else "speed and ΔCα")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
