@@ -32,6 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--threads", type=int, default=2)
     c.add_argument("--eager", action="store_true", help="do not torch.compile our model step")
     c.add_argument("--no-peer", action="store_true", help="skip pytorch_mppi (pip install pytorch-mppi)")
+    c.add_argument("--latency-K", type=int, default=2048,
+                   help="also measure state -> command latency over the lockstep graph at this K (0: skip)")
     c.add_argument("--json", type=Path, default=None)
     c.set_defaults(func=run_controller)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
@@ -46,7 +48,8 @@ def run_controller(args: argparse.Namespace) -> int:
             import pytorch_mppi  # noqa: F401
         except ImportError:
             raise RuntimeError("pytorch_mppi is not installed (pip install pytorch-mppi, or --no-peer)") from None
-    res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer)
+    res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
+                    latency_k=args.latency_K or None)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(res, indent=1))

@@ -123,6 +123,9 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
                 raise GraphLoopError(f"the drive did not finish within {budget:.0f} s; node logs in {log_dir}")
             n_rows = state["stop_row"] if state["stop_row"] is not None else len(unique_by_stamp(mon.odom)) - 1
             log = join_records(mon, limit=n_rows)
+            odom_wall = {r.t_ns: r.wall for r in unique_by_stamp(mon.odom)}
+            latency = [r.wall - odom_wall[r.t_ns] for r in unique_by_stamp(mon.records["steering_cmd"])
+                       if r.t_ns in odom_wall]
             dca = {r.t_ns: r.delta_c_alpha for r in unique_by_stamp(mon.records["cornering_stiffness"])} if cfg.estimator is not None else {}
     bad = {k: v for k, v in rcs.items() if v not in (0, None) and k != "vehicle_simulator"}
     if bad:
@@ -130,5 +133,7 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
     import numpy as np
 
     t_ns = [round(t * 1e9) for t in log.column("t")]
-    extra = {"delta_c_alpha": np.array([dca.get(t, math.nan) for t in t_ns]), "wall_s": wall, "log_dir": str(log_dir)}
+    extra = {"delta_c_alpha": np.array([dca.get(t, math.nan) for t in t_ns]), "wall_s": wall, "log_dir": str(log_dir),
+             # odometry received -> steering command received, both seen by this process's monitor [s]
+             "state_to_command_s": np.asarray(latency)}
     return summarize(log, track, rule, extra=extra)

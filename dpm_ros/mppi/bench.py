@@ -111,8 +111,26 @@ def bench_estimator(iters: int = 200) -> float:
     return _time(lambda: est.update(400_000_000, state), iters)
 
 
+def bench_latency(k: int, seconds: float = 20.0, risk: bool = True) -> dict:
+    """State → command latency over DDS [ms]: odometry received → steering received, in one monitor.
+
+    The lockstep graph (simulator, PI, estimator, controller) with the shipped DPM at K samples;
+    the latency includes the estimator (DPM-R waits for ΔCα of the same stamp) and one SMPPI plan.
+    """
+    import numpy as np
+
+    from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
+
+    ctrl = {"model": "dpm", "risk_aware": risk, "samples": k}
+    res = run_graph_closed_loop(GraphLoopConfig(track="circle", mu=0.5, laps=100, max_time=seconds, controller=ctrl,
+                                                estimator={} if risk else None))
+    lat = 1000.0 * np.asarray(res.extra["state_to_command_s"])[5:]          # skip the first steps
+    return {"K": k, "risk_aware": risk, "steps": int(lat.size), "p50_ms": float(np.percentile(lat, 50)),
+            "p99_ms": float(np.percentile(lat, 99)), "max_ms": float(lat.max())}
+
+
 def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, threads: int = 2,
-              peer: bool = True, progress: bool = True) -> dict:
+              peer: bool = True, progress: bool = True, latency_k: int | None = None) -> dict:
     import platform
 
     from dpm_ros.models.defaults import load_default_model
@@ -139,5 +157,11 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
     est_ms = bench_estimator()
     if progress:
         print(f"estimator step: {est_ms:.2f} ms", flush=True)
-    return {"rows": rows, "estimator_ms": est_ms, "machine": {"processor": platform.processor() or platform.machine(),
+    latency = None
+    if latency_k:
+        latency = bench_latency(latency_k)
+        if progress:
+            print(f"state -> command over DDS (lockstep graph, DPM-R, K={latency_k}): p50 {latency['p50_ms']:.1f} ms, "
+                  f"p99 {latency['p99_ms']:.1f} ms", flush=True)
+    return {"rows": rows, "estimator_ms": est_ms, "latency": latency, "machine": {"processor": platform.processor() or platform.machine(),
                                        "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate}}

@@ -45,3 +45,5 @@ def test_dpmr_over_the_graph_equals_in_process():
         np.testing.assert_array_equal(graph.log.column(col), ref.log.column(col), err_msg=col)
     np.testing.assert_array_equal(graph.extra["delta_c_alpha"], ref.extra["delta_c_alpha"])
     assert np.nanmax(ref.extra["delta_c_alpha"]) > 0          # the risk signal is live, not constant
+    lat = graph.extra["state_to_command_s"]                   # odometry -> command, seen by the monitor
+    assert lat.size >= 25 and np.all(lat > 0) and np.all(lat < 30.0)
