@@ -27,15 +27,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def controller_params(kind: str) -> dict:
-    """smppi_controller overrides for the paper's three controllers (everything else shared)."""
-    return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
-            "ffnn": {"model": "ffnn", "risk_aware": False}}[kind]
-
-
 def run(args: argparse.Namespace) -> int:
     import time
 
+    from dpm_ros.experiments.control_experiments import controller_params
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
     from dpm_ros.experiments.plots import plot_closed_loop
     from dpm_ros.track import load_track

@@ -104,11 +104,11 @@ def run(args: argparse.Namespace) -> int:
             futures = [pool.submit(_drive_and_save, r, args.in_process, overrides, out) for r in todo]
             for fut in tqdm(futures, desc=f"experiment {args.name}", unit="run"):
                 rows.append(fut.result())
-                write_results(out, rows, prov, args.name)
+                write_results(out, rows, prov)
     else:
         for r in tqdm(todo, desc=f"experiment {args.name}", unit="run"):
             rows.append(_drive_and_save(r, args.in_process, overrides, out, progress=True))
-            write_results(out, rows, prov, args.name)     # partial results survive an interrupted run
+            write_results(out, rows, prov)     # partial results survive an interrupted run
     figs = []
     notes = args.notes.read_text() if args.notes else ""
     if args.name == "circular":
@@ -121,7 +121,6 @@ def run(args: argparse.Namespace) -> int:
         title = "Circular track (paper Table I, Fig. 9)"
     else:
         track = load_track("racetrack_790")
-        mu_fig = None
         if rep.plot_trajectories(out, rows, track, None, out / "trajectories.png"):
             figs.append("trajectories.png")
         if rep.plot_speed_traces(out, rows, None, out / "speed_and_risk.png"):

@@ -46,7 +46,7 @@ def load_up_config(path: Path | None) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dpm_ros.cli.demo import controller_params
+    from dpm_ros.experiments.control_experiments import controller_params
     from dpm_ros.graph.env import environment, session_env
     from dpm_ros.graph.processes import NodeGraph
     from dpm_ros.paths import config_file

@@ -54,7 +54,7 @@ def latent(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> d
     parts: dict[str, list[np.ndarray]] = {}
     with torch.no_grad():
         for i in range(0, len(windows), batch):
-            _, lat = model.forward_latent(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32))
+            lat = model.latent(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32))
             for k in ("fy_front", "fy_rear", "alpha_rear", "c_alpha_rear", "delta_c_alpha"):
                 parts.setdefault(k, []).append(getattr(lat, k).double().numpy())
     return {k: np.concatenate(v) for k, v in parts.items()}
@@ -197,6 +197,7 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
 def _figures_of_first_dpm(m: LoadedModel, lat: dict, val: SplitArrays, val_eps, out_dir: Path) -> None:
     """Figs. 7 and 8 for the first validation episode, from the first DPM seed."""
     from dpm_ros.evaluation import plots
+    from dpm_ros.models.latent_estimator import configured_threshold
 
     first = val.episode == val.episode[0]
     ep = val_eps[int(val.episode[0])]
@@ -205,15 +206,5 @@ def _figures_of_first_dpm(m: LoadedModel, lat: dict, val: SplitArrays, val_eps, 
                              {"front": lat["fy_front"][first], "rear": lat["fy_rear"][first]},
                              out_dir / "latent_forces.png", title=f"latent Fy vs ground truth — {ep.name} (seed {m.seed})")
     plots.plot_cornering_stiffness(t, lat["c_alpha_rear"][first], val.truth["mu_min"][first],
-                                   lat["alpha_rear"][first], estimator_threshold(),
+                                   lat["alpha_rear"][first], configured_threshold(),   # what DPM-R sees
                                    out_dir / "cornering_stiffness.png")
-
-
-def estimator_threshold() -> float:
-    """C_α,th the dpm_estimator node uses (config/dpm_estimator.yaml): ΔCα in Fig. 8 is what DPM-R sees."""
-    import yaml
-
-    from dpm_ros.paths import config_file
-
-    doc = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())
-    return float(doc["dpm_estimator"]["ros__parameters"]["c_alpha_threshold"])

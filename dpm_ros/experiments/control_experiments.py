@@ -2,7 +2,7 @@
 (Figs. 10-11), in-process or over the lockstep ROS graph (same numbers, see the tests).
 
 All controllers share ``config/smppi_controller.yaml``; they differ only in ``model`` and
-``risk_aware`` (:func:`dpm_ros.cli.demo.controller_params`).  Nothing is tuned per controller.
+``risk_aware`` (:func:`controller_params`).  Nothing is tuned per controller.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ class Run:
 
 
 def controller_params(kind: str) -> dict:
+    """smppi_controller overrides for the paper's three controllers (everything else is shared)."""
     return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
             "ffnn": {"model": "ffnn", "risk_aware": False}}[kind]
 
@@ -50,18 +51,14 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
 
         from dpm_ros.experiments.closed_loop import run_closed_loop
         from dpm_ros.models.defaults import load_default_model
-        from dpm_ros.models.latent_estimator import LatentEstimator
+        from dpm_ros.models.latent_estimator import LatentEstimator, configured_threshold
         from dpm_ros.mppi.settings import build_controller, load_controller_settings
-        from dpm_ros.paths import config_file
 
         torch.set_num_threads(1)
         v = load_controller_settings(overrides={**ctrl, "track": run.track})
         est = None
         if ctrl["risk_aware"]:
-            import yaml
-
-            est_cfg = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())["dpm_estimator"]["ros__parameters"]
-            est = LatentEstimator(load_default_model("dpm")[0], float(est_cfg["c_alpha_threshold"]))
+            est = LatentEstimator(load_default_model("dpm")[0], configured_threshold())
         return run_closed_loop(track, build_controller(v, track), est, laps=run.laps, max_time=max_time,
                                progress=progress)
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
@@ -93,7 +90,7 @@ def save_run(out_dir: Path, run: Run, res) -> Path:
     return path
 
 
-def write_results(out_dir: Path, rows: list[dict], provenance: dict, name: str) -> Path:
+def write_results(out_dir: Path, rows: list[dict], provenance: dict) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = {"runs": rows, **provenance}
     path = out_dir / "results.json"

@@ -12,18 +12,31 @@ import matplotlib.pyplot as plt  # noqa: E402
 from dpm_ros.experiments.drive_log import DriveLog  # noqa: E402
 
 
+def _track_backdrop(ax, track, colorbar: bool = True) -> None:
+    try:
+        from dpm_ros.track.plot import plot_track
+
+        plot_track(track, ax=ax, colorbar=colorbar)
+    except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
+        pass
+
+
+def _save(fig, path: Path, title: str) -> Path:
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_drive(log: DriveLog, track, path: str | Path, title: str = "") -> Path:
     """Write a 2×2 figure for ``log`` on ``track`` to ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(2, 2, figsize=(12, 8))
     ax = axes[0, 0]
-    try:
-        from dpm_ros.track.plot import plot_track
-
-        plot_track(track, ax=ax)
-    except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
-        pass
+    _track_backdrop(ax, track)
     ax.plot(log.column("x"), log.column("y"), "r-", lw=1.2, label="vehicle")
     ax.set_autoscale_on(True)  # the track plot may have fixed limits; the vehicle path decides here
     ax.relim()
@@ -59,12 +72,7 @@ def plot_drive(log: DriveLog, track, path: str | Path, title: str = "") -> Path:
     ax.set_ylabel("lateral axle force [N]")
     ax.legend(loc="best")
     ax.set_title("lateral tire forces")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)
 
 
 def plot_closed_loop(result, track, path: str | Path, title: str = "") -> Path:
@@ -76,12 +84,7 @@ def plot_closed_loop(result, track, path: str | Path, title: str = "") -> Path:
     log = result.log
     fig = plt.figure(figsize=(13, 7))
     ax = fig.add_subplot(1, 2, 1)
-    try:
-        from dpm_ros.track.plot import plot_track
-
-        plot_track(track, ax=ax, colorbar=False)
-    except Exception:  # noqa: BLE001 - a track without a drawable centre line still gets a plot
-        pass
+    _track_backdrop(ax, track, colorbar=False)
     sc = ax.scatter(log.column("x"), log.column("y"), c=log.column("vx"), s=4, cmap="plasma")
     fig.colorbar(sc, ax=ax, label="vx [m/s]")
     ax.set_aspect("equal", adjustable="box")
@@ -106,9 +109,4 @@ def plot_closed_loop(result, track, path: str | Path, title: str = "") -> Path:
     ax.plot(t, log.column("steer_cmd"), "k-", label="δ command")
     ax.set_ylabel("δ [rad]")
     ax.set_xlabel("t [s]")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)

@@ -26,6 +26,16 @@ class LatentEstimate:
     history_full: bool
 
 
+def configured_threshold() -> float:
+    """C_α,th of ``config/dpm_estimator.yaml`` — what the node uses, for in-process runs and plots."""
+    import yaml
+
+    from dpm_ros.paths import config_file
+
+    doc = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())
+    return float(doc["dpm_estimator"]["ros__parameters"]["c_alpha_threshold"])
+
+
 class LatentEstimator:
     def __init__(self, model: torch.nn.Module, c_alpha_threshold: float | None = None) -> None:
         """``c_alpha_threshold`` [N/rad] (C_α,th of eq. 10) overrides the model file's value."""

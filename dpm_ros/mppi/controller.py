@@ -36,8 +36,8 @@ class DrivingController:
         two slides), and an instant return to v_max there makes the speed oscillate.
         """
         self.model = model.to(device=config.device, dtype=getattr(torch, config.dtype)).eval()
-        history = getattr(model, "config", None)
-        self.history = StateHistory(length=history.history if history else 4, dt=config.dt)
+        model_cfg = getattr(model, "config", None)
+        self.history = StateHistory(length=model_cfg.history if model_cfg else 4, dt=config.dt)
         self.smppi = SMPPI(self.model, costs, config)
         self.risk = risk
         self.v_ref_fixed = float(v_ref)

@@ -38,8 +38,12 @@ class PlanResult:
 
 class SMPPI:
     def __init__(self, model: Dynamics, costs: CostFunction, config: SMPPIConfig | None = None) -> None:
-        self.config = cfg = config or SMPPIConfig()
         self.model = model
+        self.reconfigure(costs, config or SMPPIConfig())
+
+    def reconfigure(self, costs: CostFunction, config: SMPPIConfig) -> None:
+        """New costs and settings (bounds, noise, seed): the plan restarts from zero derivatives."""
+        self.config = cfg = config
         self.costs = costs
         self.device = torch.device(cfg.device)
         self.dtype = getattr(torch, cfg.dtype)

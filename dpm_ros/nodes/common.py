@@ -135,6 +135,23 @@ def quaternion_to_yaw(q: Quaternion) -> float:
     return frames.quaternion_to_yaw(q.x, q.y, q.z, q.w)
 
 
+# ---- per-stamp buffers and received commands ------------------------------------------------------
+def remember(buf: Any, ns: int, value: Any, limit: int = 64) -> None:
+    """Keep ``value`` for stamp ``ns`` in an OrderedDict; the oldest stamps go once more than ``limit`` are held."""
+    buf[ns] = value
+    while len(buf) > limit:
+        buf.popitem(last=False)
+
+
+def parse_or_warn(node: Any, parse: Callable[[Any], Any], msg: Any, what: str) -> Any:
+    """``parse(msg)``, or None after a throttled warning when the message is refused (CommandError)."""
+    try:
+        return parse(msg)
+    except CommandError as err:
+        node.get_logger().warning(f"rejected {what}: {err}", throttle_duration_sec=2.0)
+        return None
+
+
 # ---- odometry -----------------------------------------------------------------------------------
 class OdomState(NamedTuple):
     """The floats of one ``/vehicle/odom`` message."""

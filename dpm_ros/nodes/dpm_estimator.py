@@ -29,7 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import INT, CommandError, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
 
 NODE_NAME = "dpm_estimator"
 BUFFER = 64
@@ -98,12 +98,6 @@ class DpmEstimatorNode(Node):
         if "c_alpha_threshold" in names:
             self.core.c_alpha_threshold = float(self.params["c_alpha_threshold"])
 
-    @staticmethod
-    def _remember(buf: OrderedDict, ns: int, value: Any) -> None:
-        buf[ns] = value
-        while len(buf) > BUFFER:
-            buf.popitem(last=False)
-
     # ---- commands: pair (steering, v_des) with the odometry they answered -> history ----------
     def _try_record(self, ns: int) -> None:
         if ns in self._recorded:                 # resent commands: already in the history
@@ -121,23 +115,19 @@ class DpmEstimatorNode(Node):
                 self._estimate(pending)
 
     def _on_steering(self, msg: JointState) -> None:
-        try:
-            steer = c.steering_from_msg(msg)
-        except CommandError as err:
-            self.get_logger().warning(f"rejected steering: {err}", throttle_duration_sec=2.0)
+        steer = c.parse_or_warn(self, c.steering_from_msg, msg, "steering")
+        if steer is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        self._remember(self._steer, ns, steer)
+        c.remember(self._steer, ns, steer, BUFFER)
         self._try_record(ns)
 
     def _on_v_des(self, msg: TwistStamped) -> None:
-        try:
-            v = c.v_des_from_msg(msg)
-        except CommandError as err:
-            self.get_logger().warning(f"rejected v_des: {err}", throttle_duration_sec=2.0)
+        v = c.parse_or_warn(self, c.v_des_from_msg, msg, "v_des")
+        if v is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        self._remember(self._vdes, ns, v)
+        c.remember(self._vdes, ns, v, BUFFER)
         self._try_record(ns)
 
     # ---- odometry -> latent read-out ----------------------------------------------------------
@@ -160,7 +150,7 @@ class DpmEstimatorNode(Node):
         if self._pending is not None:            # the commands for the one before never came
             pending, self._pending = self._pending, None
             self._estimate(pending)
-        self._remember(self._odom, ns, state)
+        c.remember(self._odom, ns, state, BUFFER)
         if (self.wait_for_commands and self._prev_odom_ns is not None and self._prev_odom_ns not in self._recorded
                 and ns > self._prev_odom_ns):
             self._pending = state

@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 
 from dpm_ros.control.pi import PIGains, PISpeedController
 from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import CommandError, NodeParams, OdomState, ParamSpec
+from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
 
 NODE_NAME = "pi_controller"
 BUFFER = 64  # stamps kept while waiting for the other half of a (v_des, odom) pair
@@ -150,19 +150,13 @@ class PIControllerNode(Node):
         self._prev_ns = ns
         self._answer(ns, throttle, brake)
 
-    @staticmethod
-    def _remember(buf: OrderedDict[int, Any], ns: int, value: Any) -> None:
-        buf[ns] = value
-        while len(buf) > BUFFER:
-            buf.popitem(last=False)
-
     # ---- callbacks ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         state = c.state_from_odometry(msg)
         ns = state.t_ns
         if self._repeat_or_ignore(ns):
             return
-        self._remember(self._odom, ns, state)
+        c.remember(self._odom, ns, state, BUFFER)
         if self._first_odom_ns is None:
             self._first_odom_ns = ns
         self._latest_odom_ns = max(ns, self._latest_odom_ns or ns)
@@ -183,10 +177,8 @@ class PIControllerNode(Node):
             self._compute(ns, self._latest_vdes)
 
     def _on_v_des(self, msg: TwistStamped) -> None:
-        try:
-            v_des = c.v_des_from_msg(msg)
-        except CommandError as err:
-            self.get_logger().warning(f"rejected v_des: {err}", throttle_duration_sec=2.0)
+        v_des = c.parse_or_warn(self, c.v_des_from_msg, msg, "v_des")
+        if v_des is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
         if self._latest_vdes_ns is None or ns >= self._latest_vdes_ns:
@@ -199,7 +191,7 @@ class PIControllerNode(Node):
         if ns in self._odom:
             self._compute(ns, v_des)
         else:
-            self._remember(self._pending_vdes, ns, v_des)
+            c.remember(self._pending_vdes, ns, v_des, BUFFER)
 
 
 def main(args: list[str] | None = None) -> int:

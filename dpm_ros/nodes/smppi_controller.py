@@ -22,12 +22,11 @@ from collections import OrderedDict
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from geometry_msgs.msg import TwistStamped
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dpm_ros.mppi.settings import DEFAULTS
@@ -167,21 +166,12 @@ class SmppiControllerNode(Node):
         from dpm_ros.mppi.settings import build_costs, risk_law, smppi_config
 
         self.values = self.params.values()
-        cfg = smppi_config(self.values)
-        smppi = self.core.smppi
-        smppi.config = cfg
-        smppi.__init__(smppi.model, build_costs(self.values, self.track), cfg)   # bounds, noise; plan restarts
+        self.core.smppi.reconfigure(build_costs(self.values, self.track), smppi_config(self.values))
         if self.core.risk is not None:
             self.core.risk = risk_law(self.values)
         self.core.v_ref_fixed = float(self.values["v_ref"])
         self.core.v_ref_rise = float(self.values["risk_v_ref_rise"])
         self.get_logger().info(f"parameters changed: {sorted(names)}")
-
-    @staticmethod
-    def _remember(buf: OrderedDict, ns: int, value: Any) -> None:
-        buf[ns] = value
-        while len(buf) > BUFFER:
-            buf.popitem(last=False)
 
     def _on_risk(self, msg: Vector3Stamped) -> None:
         ns = c.stamp_to_ns(msg.header.stamp)
@@ -191,7 +181,7 @@ class SmppiControllerNode(Node):
         if self._latest_risk is None or ns >= self._latest_risk[0]:
             self._latest_risk = (ns, d)
         if self.wait_for_risk:
-            self._remember(self._risk, ns, d)
+            c.remember(self._risk, ns, d, BUFFER)
             if ns in self._odom:
                 self._compute(ns, self._odom.pop(ns), self._risk.pop(ns))
 
@@ -216,7 +206,7 @@ class SmppiControllerNode(Node):
             if ns in self._risk:
                 self._compute(ns, state, self._risk.pop(ns))
             else:
-                self._remember(self._odom, ns, state)
+                c.remember(self._odom, ns, state, BUFFER)
         else:
             fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"])
             self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)

@@ -45,5 +45,7 @@ def test_dpmr_over_the_graph_equals_in_process():
         np.testing.assert_array_equal(graph.log.column(col), ref.log.column(col), err_msg=col)
     np.testing.assert_array_equal(graph.extra["delta_c_alpha"], ref.extra["delta_c_alpha"])
     assert np.nanmax(ref.extra["delta_c_alpha"]) > 0          # the risk signal is live, not constant
-    lat = graph.extra["state_to_command_s"]                   # odometry -> command, seen by the monitor
-    assert lat.size >= 25 and np.all(lat > 0) and np.all(lat < 30.0)
+    # odometry -> command, seen by the monitor; the first steps are skipped as in the benchmark (the
+    # monitor's first odometry can arrive after the controller answered it: discovery is still settling)
+    lat = graph.extra["state_to_command_s"][5:]
+    assert lat.size >= 20 and np.all(lat > 0) and np.all(lat < 30.0)

@@ -17,20 +17,6 @@ from dpm_ros.nodes.smppi_controller import SmppiControllerNode
 FAST = {"samples": 16, "horizon": 5, "compile": False}
 
 
-@pytest.fixture()
-def make(context):
-    nodes = []
-
-    def build(cls, **overrides):
-        node = cls(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
-        nodes.append(node)
-        return node
-
-    yield build
-    for n in nodes:
-        n.destroy_node()
-
-
 def subscribed_topics(node) -> set[str]:
     return {s.topic_name for s in node.subscriptions}
 

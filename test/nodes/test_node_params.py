@@ -19,20 +19,6 @@ from dpm_ros.nodes.profile_driver import ProfileDriverNode
 from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode
 
 
-@pytest.fixture()
-def make(context):
-    nodes = []
-
-    def build(cls, **overrides):
-        node = cls(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
-        nodes.append(node)
-        return node
-
-    yield build
-    for n in nodes:
-        n.destroy_node()
-
-
 def refused(node, name, value) -> str:
     (result,) = node.set_parameters([Parameter(name, value=value)])
     assert not result.successful, f"{name}={value!r} was accepted"
