@@ -6,3 +6,4 @@ dpm_estimator:
     c_alpha_threshold: 110000.0   # [N/rad] C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)
     threads: 1                    # torch threads (1: the same floats as an in-process run)
     wait_for_commands: true       # hold the estimate for t_k until the commands answering t_{k-1} are in
+    interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

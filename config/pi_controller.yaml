@@ -17,3 +17,4 @@ pi_controller:
     v_des_timeout: 0.5        # [s sim] no v_des for this long (odometry stamps) -> brake
     stale_brake: 0.5          # brake pedal while v_des is stale
     trigger: v_des            # v_des: once per v_des paired with the same-stamp odometry | odom: every odometry
+    interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

@@ -5,3 +5,4 @@ profile_driver:
     use_sim_time: true
     profile: demo             # config/profiles/<name>.yaml or a path
     exit_when_done: false
+    interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

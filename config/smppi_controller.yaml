@@ -20,8 +20,9 @@ smppi_controller:
     noise_accel: 1.5              # std of the sampled v_des rate [m/s²]
     smooth_steer_rate: 50.0       # weight of δ̇² per step
     smooth_accel: 0.5             # weight of v̇_des² per step
-    steer_limit: 0.5              # |δ| bound [rad]
-    steer_rate_limit: 0.7         # |δ̇| bound [rad/s]
+    vehicle: ""                   # vehicle YAML whose steering block bounds δ, δ̇ ("" = config/vehicle.yaml)
+    steer_limit: .nan             # |δ| bound [rad]; .nan = the vehicle YAML's steering.max_angle (0.5)
+    steer_rate_limit: .nan        # |δ̇| bound [rad/s]; .nan = the vehicle YAML's steering.max_rate (0.7)
     accel_limit: 4.0              # |v̇_des| bound [m/s²]
     speed_max: 11.11              # v_des upper bound [m/s]
     weight_track: 10000.0         # weight of the cost map M (outside the track)
@@ -36,3 +37,6 @@ smppi_controller:
     risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
     publish_rollouts: 0            # sampled rollouts published as markers (0: none)
     publish_track: true            # track edges as markers on controller/track (transient local)
+    trigger: odom                  # odom: answer each odometry (lockstep); timer: own 10 Hz clock, overrun-safe (realtime)
+    odom_timeout: 0.5              # [s] trigger timer: no new odometry this long -> v_des 0, steering held
+    interface: ""                  # topic contract YAML (names, QoS, frames); "" = defaults (config/interface.yaml)

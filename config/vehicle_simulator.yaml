@@ -24,3 +24,4 @@ vehicle_simulator:
     wait_for_subscribers: 0   # lockstep: before t_0 also wait for this many odometry subscribers
     wait_for_all_outputs: false  # ... and for one subscriber on every other output
     max_duration: 0.0         # [s sim] stop and exit 0 after this; 0 = unlimited
+    interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

@@ -32,7 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", type=Path, required=True, help="folder of training bags (e.g. bags/train)")
     p.add_argument("--out", type=Path, required=True, help="model file (one run) or folder (several)")
     p.add_argument("--config", type=Path, default=None, help="training YAML (default: config/training.yaml)")
-    p.add_argument("--vehicle", type=Path, default=None, help="vehicle YAML for m, Iz, lf, lr (default: config/vehicle.yaml)")
+    p.add_argument("--vehicle", type=Path, default=None, help="vehicle YAML for m, Iz, lf, lr, Fz split: the full config/vehicle.yaml (default) or "
+                   "chassis + steering blocks only (your car, e.g. config/vehicles/example_car.yaml)")
     p.add_argument("--seeds", type=_ints, default=None, help="comma-separated seeds (default: the config's first)")
     p.add_argument("--epochs", type=int, default=None, help="epoch budget (overrides the config)")
     p.add_argument("--hidden", type=_ints, default=None, help="hidden widths, e.g. 64,64,64")
@@ -69,15 +70,14 @@ def _apply_overrides(cfg, args):
 def run(args: argparse.Namespace) -> int:
     from dpm_ros.data.from_bags import dataset_from_folder
     from dpm_ros.evaluation.plots import plot_learning_curves
-    from dpm_ros.models.config import VehicleConstants
     from dpm_ros.models.train_run import run_training
     from dpm_ros.models.training_config import load_training_config
     from dpm_ros.provenance import command_line, git_commit
-    from dpm_ros.vehicle import load_vehicle_params
+    from dpm_ros.vehicle.chassis import load_chassis
 
     cfg = _apply_overrides(load_training_config(args.config), args)
     seeds = args.seeds if args.seeds else [cfg.seeds[0]]
-    vehicle = VehicleConstants.from_vehicle_params(load_vehicle_params(args.vehicle))
+    vehicle = load_chassis(args.vehicle).model_constants()
     for kind in args.model:     # fail on bad settings before the data is read
         cfg.model_config(kind, vehicle)
     cache = str(args.cache_dir) if args.cache_dir and str(args.cache_dir) else None

@@ -36,7 +36,8 @@ import numpy as np
 
 from dpm_ros.driving.path_following import PurePursuit, SpeedEnvelope, wrap_angle
 from dpm_ros.track import Track, TrackError
-from dpm_ros.vehicle import VehicleParams, load_vehicle_params
+from dpm_ros.vehicle import VehicleParams
+from dpm_ros.vehicle.chassis import Chassis, chassis_of
 
 #: The paper's speed limit: 40 km/h.
 V_MAX = 40.0 / 3.6
@@ -89,14 +90,14 @@ class _Driver:
 
     name = ""
 
-    def __init__(self, seed: int, v_max: float, params: VehicleParams | None) -> None:
+    def __init__(self, seed: int, v_max: float, params: Chassis | VehicleParams | None) -> None:
         if not (math.isfinite(v_max) and v_max > 0):
             raise ValueError(f"v_max must be > 0, got {v_max}")
         if isinstance(seed, bool) or int(seed) != seed or seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-        params = params or load_vehicle_params()
+        params = chassis_of(params)
         self._params = params
-        self.steer_max = float(params["steering.max_angle"])
+        self.steer_max = float(params.max_steer)
         self.wheelbase = float(params.wheelbase)
         self.v_max = float(v_max)
         self.seed = int(seed)
@@ -135,7 +136,7 @@ class _Driver:
 class _TrackDriver(_Driver):
     """Common parts of the track maneuvers: pure pursuit, speed envelope, off-track recovery."""
 
-    def __init__(self, track: Track, seed: int, v_max: float, params: VehicleParams | None,
+    def __init__(self, track: Track, seed: int, v_max: float, params: Chassis | VehicleParams | None,
                  v_recover: float = 3.0, **pursuit: float) -> None:
         super().__init__(seed, v_max, params)
         if track.path is None or track.width is None:
@@ -165,7 +166,7 @@ class ZigZag(_TrackDriver):
 
     name = "zigzag"
 
-    def __init__(self, track: Track, seed: int = 0, v_max: float = V_MAX, params: VehicleParams | None = None, *,
+    def __init__(self, track: Track, seed: int = 0, v_max: float = V_MAX, params: Chassis | VehicleParams | None = None, *,
                  v_range: tuple[float, float] = (3.0, 6.0), hold_range: tuple[float, float] = (6.0, 15.0),
                  amp_range: tuple[float, float] = (0.04, 0.16), period_range: tuple[float, float] = (1.5, 4.0),
                  a_lat: float = 3.0, a_brake: float = 2.0) -> None:
@@ -227,7 +228,7 @@ class HighSpeed(_TrackDriver):
 
     name = "high_speed"
 
-    def __init__(self, track: Track, seed: int = 0, v_max: float = V_MAX, params: VehicleParams | None = None, *,
+    def __init__(self, track: Track, seed: int = 0, v_max: float = V_MAX, params: Chassis | VehicleParams | None = None, *,
                  a_lat0: float = 6.0, a_lat_min: float = 2.5, a_lat_max: float = 9.0, brake_ratio: float = 0.7,
                  drop: float = 0.5, recover_rate: float = 0.12, beta_slide: float = 0.05,
                  yaw_ratio_over: float = 1.3, front_ay_per_rad: float = 100.0, stiffness_slide: float = 0.5,
@@ -310,7 +311,7 @@ class _FlatDriver(_Driver):
     ``beta_spin_exit`` or the car below 1.5 m/s: large slip angles happen, donuts do not last.
     """
 
-    def __init__(self, seed: int, v_max: float, params: VehicleParams | None, arena_radius: float,
+    def __init__(self, seed: int, v_max: float, params: Chassis | VehicleParams | None, arena_radius: float,
                  beta_spin: float, beta_spin_exit: float = 0.25) -> None:
         super().__init__(seed, v_max, params)
         if not arena_radius > 0:
@@ -352,7 +353,7 @@ class Slide(_FlatDriver):
     name = "slide"
     ACTIONS = ("step", "ramp", "flick", "lift", "brake", "power")
 
-    def __init__(self, seed: int = 0, v_max: float = V_MAX, params: VehicleParams | None = None, *,
+    def __init__(self, seed: int = 0, v_max: float = V_MAX, params: Chassis | VehicleParams | None = None, *,
                  v_range: tuple[float, float] = (7.0, V_MAX), power_v_range: tuple[float, float] = (4.0, 7.0),
                  amp_range: tuple[float, float] = (0.25, 0.5), arena_radius: float = 150.0,
                  beta_spin: float = 0.8) -> None:
@@ -449,7 +450,7 @@ class RandomMotion(_FlatDriver):
 
     name = "random"
 
-    def __init__(self, seed: int = 0, v_max: float = V_MAX, params: VehicleParams | None = None, *,
+    def __init__(self, seed: int = 0, v_max: float = V_MAX, params: Chassis | VehicleParams | None = None, *,
                  steer_interval: tuple[float, float] = (0.5, 3.0), speed_interval: tuple[float, float] = (2.0, 8.0),
                  theta: float = 1.5, sigma: float = 0.05, arena_radius: float = 150.0,
                  beta_spin: float = 0.6) -> None:
@@ -490,7 +491,7 @@ class RandomMotion(_FlatDriver):
 
 
 def make_driver(maneuver: str, track: Track | None = None, seed: int = 0, v_max: float = V_MAX,
-                params: VehicleParams | None = None) -> _Driver:
+                params: Chassis | VehicleParams | None = None) -> _Driver:
     """The driver for ``maneuver`` (one of :data:`MANEUVERS`).
 
     The track maneuvers need ``track`` (geometry only); the flat-ground ones ignore it.

@@ -21,20 +21,29 @@ class VehicleConstants:
     lf: float
     lr: float
     gravity: float = 9.81
+    front_load_share: float | None = None   # static Fz split; None: from the CoG position, lr / (lf + lr)
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
+            if k == "front_load_share" and v is None:
+                continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
+        if self.front_load_share is not None and not self.front_load_share < 1.0:
+            raise ValueError(f"front_load_share must be in (0, 1), got {self.front_load_share}")
+
+    @property
+    def front_share(self) -> float:
+        return self.lr / (self.lf + self.lr) if self.front_load_share is None else float(self.front_load_share)
 
     @property
     def fz_front(self) -> float:
         """Static front-axle load [N]."""
-        return self.mass * self.gravity * self.lr / (self.lf + self.lr)
+        return self.mass * self.gravity * self.front_share
 
     @property
     def fz_rear(self) -> float:
-        return self.mass * self.gravity * self.lf / (self.lf + self.lr)
+        return self.mass * self.gravity * (1.0 - self.front_share)
 
     @classmethod
     def from_vehicle_params(cls, params: Any) -> VehicleConstants:

@@ -8,6 +8,8 @@ so both run with identical numbers.  :func:`build_controller` turns them into a
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Any
 
@@ -37,8 +39,9 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "noise_accel": (_S.noise_std[1], "std of the sampled v_des rate", "m/s²"),
     "smooth_steer_rate": (_S.smoothness[0], "weight of δ̇² per step", ""),
     "smooth_accel": (_S.smoothness[1], "weight of v̇_des² per step", ""),
-    "steer_limit": (_S.steer_limit, "|δ| bound", "rad"),
-    "steer_rate_limit": (_S.steer_rate_limit, "|δ̇| bound", "rad/s"),
+    "vehicle": ("", "vehicle YAML whose steering limits bound δ and δ̇ ('' = config/vehicle.yaml)", ""),
+    "steer_limit": (math.nan, "|δ| bound; NaN = the vehicle YAML's steering.max_angle", "rad"),
+    "steer_rate_limit": (math.nan, "|δ̇| bound; NaN = the vehicle YAML's steering.max_rate", "rad/s"),
     "accel_limit": (_S.accel_limit, "|v̇_des| bound", "m/s²"),
     "speed_max": (_S.speed_max, "v_des upper bound", "m/s"),
     "weight_track": (10000.0, "weight of the cost map M (outside the track)", ""),
@@ -71,14 +74,27 @@ def load_controller_settings(path: str | Path | None = None, overrides: dict[str
 
 
 # parameters only the ROS node has (waiting, publishing); ignored in-process
-NODE_ONLY = {"wait_for_risk", "risk_timeout", "publish_rollouts", "publish_track"}
+NODE_ONLY = {"wait_for_risk", "risk_timeout", "publish_rollouts", "publish_track", "trigger", "odom_timeout", "interface"}
+
+
+def steering_limits(v: dict[str, Any]) -> tuple[float, float]:
+    """(|δ| bound, |δ̇| bound): the parameters, or where NaN the vehicle YAML's steering limits."""
+    limit, rate = float(v["steer_limit"]), float(v["steer_rate_limit"])
+    if math.isnan(limit) or math.isnan(rate):
+        from dpm_ros.vehicle.chassis import load_chassis
+
+        car = load_chassis(v.get("vehicle") or None)
+        limit = car.max_steer if math.isnan(limit) else limit
+        rate = car.max_steer_rate if math.isnan(rate) else rate
+    return limit, rate
 
 
 def smppi_config(v: dict[str, Any], device: str = "cpu") -> SMPPIConfig:
+    steer_limit, steer_rate_limit = steering_limits(v)
     return SMPPIConfig(samples=int(v["samples"]), horizon=int(v["horizon"]), temperature=float(v["temperature"]),
                        noise_std=(float(v["noise_steer_rate"]), float(v["noise_accel"])),
                        smoothness=(float(v["smooth_steer_rate"]), float(v["smooth_accel"])),
-                       steer_limit=float(v["steer_limit"]), steer_rate_limit=float(v["steer_rate_limit"]),
+                       steer_limit=steer_limit, steer_rate_limit=steer_rate_limit,
                        accel_limit=float(v["accel_limit"]), speed_max=float(v["speed_max"]), seed=int(v["seed"]),
                        threads=int(v["threads"]), device=device)
 

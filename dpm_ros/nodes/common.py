@@ -89,6 +89,72 @@ CLOCK_QOS = QoSProfile(
 )
 
 
+def qos_profile(spec: Any) -> QoSProfile:
+    """An rclpy QoSProfile from a :class:`dpm_ros.interface.TopicSpec` (keep last ``depth``)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=int(spec.depth),
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE),
+    )
+
+
+class NodeInterface:
+    """A node's view of the topic contract (``interface`` parameter): names, QoS and frames by key.
+
+    ``pub``/``sub`` create endpoints on the configured name with the configured QoS, so the node
+    code names topics by role ("odom") and a user's interface YAML renames them all at once.
+    """
+
+    def __init__(self, node: Any, path: str) -> None:
+        from dpm_ros.interface import load_interface
+
+        try:
+            self.config = load_interface(path or None)
+        except ValueError as err:
+            raise NodeConfigError(str(err)) from None
+        self.node = node
+
+    def name(self, key: str) -> str:
+        return self.config.name(key)
+
+    def qos(self, key: str) -> QoSProfile:
+        return qos_profile(self.config.topics[key])
+
+    def frame(self, key: str) -> str:
+        return self.config.frame(key)
+
+    def pub(self, msg_type: type, key: str) -> Any:
+        return self.node.create_publisher(msg_type, self.name(key), self.qos(key))
+
+    def sub(self, msg_type: type, key: str, callback: Callable[[Any], None]) -> Any:
+        return self.node.create_subscription(msg_type, self.name(key), callback, self.qos(key))
+
+    def odom_state(self, msg: Any) -> OdomState | None:
+        """The state of an odometry message, or None (throttled warning) when its frames are not the contract's."""
+        reason = self.odom_frames_error(msg)
+        if reason:
+            self.node.get_logger().warning(f"rejected odometry: {reason}", throttle_duration_sec=5.0)
+            return None
+        return state_from_odometry(msg)
+
+    def odom_frames_error(self, msg: Any) -> str | None:
+        """Why an odometry message's frames contradict the contract (None: they match or are left empty)."""
+        want = (self.frame("map"), self.frame("base_link"))
+        got = (msg.header.frame_id, msg.child_frame_id)
+        if any(g and g != w for g, w in zip(got, want)):   # an empty frame id says nothing: accepted
+            return (f"odometry in frames {got[0]!r} -> {got[1]!r}, expected {want[0]!r} -> {want[1]!r} "
+                    "(set frames in the interface file)")
+        return None
+
+
+def interface_spec() -> Any:
+    """The ``interface`` parameter every node declares (read-only)."""
+    return ParamSpec("interface", "", "topic contract YAML: topic names, QoS, frames ('' = the built-in defaults, "
+                     "as in config/interface.yaml)", dynamic=False)
+
+
 class CommandError(ValueError):
     """A command message that violates the contract (missing joint, NaN, out of range)."""
 
@@ -227,9 +293,9 @@ def _joint_positions(msg: JointState, names: Sequence[str]) -> list[float]:
     return out
 
 
-def steering_cmd_msg(ns: int, steer: float) -> JointState:
+def steering_cmd_msg(ns: int, steer: float, frame_id: str = FRAME_BASE) -> JointState:
     """``/vehicle/steering_cmd``: road-wheel angle δ [rad, + left]."""
-    return _joint_state(ns, [JOINT_STEERING], [steer], FRAME_BASE)
+    return _joint_state(ns, [JOINT_STEERING], [steer], frame_id)
 
 
 def steering_from_msg(msg: JointState) -> float:
@@ -256,11 +322,11 @@ def pedals_from_msg(msg: JointState, tolerance: float = PEDAL_CLIP_TOLERANCE) ->
     return out[0], out[1]
 
 
-def v_des_msg(ns: int, v_des: float) -> TwistStamped:
+def v_des_msg(ns: int, v_des: float, frame_id: str = FRAME_BASE) -> TwistStamped:
     """``/vehicle/v_des``: desired speed [m/s] in twist.linear.x, frame base_link."""
     msg = TwistStamped()
     msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = FRAME_BASE
+    msg.header.frame_id = frame_id
     msg.twist.linear.x = float(v_des)
     return msg
 
@@ -274,13 +340,13 @@ def v_des_from_msg(msg: TwistStamped) -> float:
 
 
 # ---- simulator outputs --------------------------------------------------------------------------
-def actuators_msg(obs: Any, ns: int) -> JointState:
+def actuators_msg(obs: Any, ns: int, frame_id: str = FRAME_BASE) -> JointState:
     """``/vehicle/actuators``: APPLIED steering [rad], throttle, brake [0, 1] and gear (number)."""
     return _joint_state(
         ns,
         [JOINT_STEERING, JOINT_THROTTLE, JOINT_BRAKE, JOINT_GEAR],
         [obs.steer, obs.throttle, obs.brake, float(obs.gear)],
-        FRAME_BASE,
+        frame_id,
     )
 
 

@@ -52,6 +52,7 @@ SPECS = (
               dynamic=False),
     ParamSpec("c_alpha_threshold", 110000.0, "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)", lo=0.0,
               lo_open=True, hi=1e8, unit="N/rad"),
+    c.interface_spec(),
 )
 
 
@@ -85,13 +86,14 @@ class DpmEstimatorNode(Node):
         self._pending: c.OdomState | None = None   # odometry waiting for the previous commands
         self.wait_for_commands = bool(self.params["wait_for_commands"])
         self.latency_s = 0.0
-        self.pub_front = self.create_publisher(WrenchStamped, c.TOPIC_EST_FRONT, c.STATE_QOS)
-        self.pub_rear = self.create_publisher(WrenchStamped, c.TOPIC_EST_REAR, c.STATE_QOS)
-        self.pub_slip = self.create_publisher(Vector3Stamped, c.TOPIC_EST_SLIP, c.STATE_QOS)
-        self.pub_stiff = self.create_publisher(Vector3Stamped, c.TOPIC_EST_STIFFNESS, c.STATE_QOS)
-        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
-        self.create_subscription(JointState, c.TOPIC_STEERING, self._on_steering, c.COMMAND_QOS)
-        self.create_subscription(TwistStamped, c.TOPIC_V_DES, self._on_v_des, c.COMMAND_QOS)
+        self.io = io = c.NodeInterface(self, self.params["interface"])
+        self.pub_front = io.pub(WrenchStamped, "front_axle_force")
+        self.pub_rear = io.pub(WrenchStamped, "rear_axle_force")
+        self.pub_slip = io.pub(Vector3Stamped, "estimator_slip_angles")
+        self.pub_stiff = io.pub(Vector3Stamped, "cornering_stiffness")
+        io.sub(Odometry, "odom", self._on_odom)
+        io.sub(JointState, "steering_cmd", self._on_steering)
+        io.sub(TwistStamped, "v_des", self._on_v_des)
         self.get_logger().info(f"DPM estimator: {where}; C_α,th {self.core.c_alpha_threshold:g} N/rad")
 
     def _on_change(self, names: set[str]) -> None:
@@ -132,7 +134,9 @@ class DpmEstimatorNode(Node):
 
     # ---- odometry -> latent read-out ----------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
-        state = c.state_from_odometry(msg)
+        state = self.io.odom_state(msg)
+        if state is None:
+            return
         ns = state.t_ns
         if ns == self._last_ns and self._last_msgs is not None:
             for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), self._last_msgs):
@@ -165,12 +169,13 @@ class DpmEstimatorNode(Node):
         self.latency_s = time.perf_counter() - t0
         stamp = c.ns_to_stamp(ns)
         front, rear = WrenchStamped(), WrenchStamped()
-        for m, frame, fy in ((front, c.FRAME_FRONT_AXLE, est.fy_front), (rear, c.FRAME_REAR_AXLE, est.fy_rear)):
+        for m, frame, fy in ((front, self.io.frame("front_axle"), est.fy_front),
+                             (rear, self.io.frame("rear_axle"), est.fy_rear)):
             m.header.stamp, m.header.frame_id = stamp, frame
             m.wrench.force.y = fy
         slip, stiff = Vector3Stamped(), Vector3Stamped()
         for m in (slip, stiff):
-            m.header.stamp, m.header.frame_id = stamp, c.FRAME_BASE
+            m.header.stamp, m.header.frame_id = stamp, self.io.frame("base_link")
         slip.vector.x, slip.vector.y = est.alpha_front, est.alpha_rear
         stiff.vector.x, stiff.vector.y, stiff.vector.z = est.c_alpha_rear, est.delta_c_alpha, self.core.c_alpha_threshold
         self._last_ns, self._last_msgs = ns, (front, rear, slip, stiff)

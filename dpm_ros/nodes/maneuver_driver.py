@@ -42,8 +42,10 @@ SPECS = (
     ParamSpec("seed", 0, "seed of the maneuver's random generator", kind=INT, lo=0, hi=2**32 - 1,
               dynamic=False),
     ParamSpec("v_max", V_MAX, "highest v_des", lo=0.0, hi=40.0, lo_open=True, dynamic=False, unit="m/s"),
-    ParamSpec("vehicle_config", "", "vehicle parameter YAML (steering limit, wheelbase); '' = config/vehicle.yaml",
+    ParamSpec("vehicle_config", "", "vehicle YAML (chassis + steering blocks: steering limit, wheelbase); "
+              "'' = config/vehicle.yaml",
               dynamic=False),
+    c.interface_spec(),
 )
 
 
@@ -57,11 +59,11 @@ class ManeuverDriverNode(Node):
         self.params = NodeParams(self, SPECS)
         p = self.params
         from dpm_ros.track import TrackError, load_track
-        from dpm_ros.vehicle import load_vehicle_params
+        from dpm_ros.vehicle.chassis import load_chassis
 
         cfg = p["vehicle_config"] or None
         try:
-            vehicle = load_vehicle_params(cfg)
+            vehicle = load_chassis(cfg)
         except (ValueError, OSError) as err:
             raise NodeConfigError(f"vehicle_config {cfg or '(default)'}: {err}") from None
         maneuver = p["maneuver"]
@@ -77,9 +79,10 @@ class ManeuverDriverNode(Node):
             raise NodeConfigError(str(err)) from None
         self.t_start_ns: int | None = None
         self.last: tuple[int, float, float] | None = None  # (stamp, steer, v_des) last answered
-        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
-        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
-        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        self.io = c.NodeInterface(self, p["interface"])
+        self.pub_steer = self.io.pub(JointState, "steering_cmd")
+        self.pub_vdes = self.io.pub(TwistStamped, "v_des")
+        self.io.sub(Odometry, "odom", self._on_odom)
         where = f" on {track.name}" if track is not None else ""
         self.get_logger().info(f"maneuver {maneuver}{where}, seed {p['seed']}, v_max {p['v_max']:g} m/s")
 
@@ -100,15 +103,18 @@ class ManeuverDriverNode(Node):
         return steer, v_des
 
     def _on_odom(self, msg: Odometry) -> None:
-        state = c.state_from_odometry(msg)
+        state = self.io.odom_state(msg)
+        if state is None:
+            return
         if not all(math.isfinite(v) for v in state[1:]):
             self.get_logger().warning("non-finite odometry: answered with steer 0, v_des 0",
                                       throttle_duration_sec=5.0)
         out = self.answer(state.t_ns, state)
         if out is None:
             return
-        self.pub_steer.publish(c.steering_cmd_msg(state.t_ns, out[0]))
-        self.pub_vdes.publish(c.v_des_msg(state.t_ns, out[1]))
+        base = self.io.frame("base_link")
+        self.pub_steer.publish(c.steering_cmd_msg(state.t_ns, out[0], base))
+        self.pub_vdes.publish(c.v_des_msg(state.t_ns, out[1], base))
 
 
 def main(args: list[str] | None = None) -> int:

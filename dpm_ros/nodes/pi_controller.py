@@ -68,6 +68,7 @@ SPECS = (
     ParamSpec("trigger", "v_des", "v_des: compute per v_des paired with the same-stamp odometry; "
               "odom: compute per odometry with the latest fresh v_des", choices=("v_des", "odom"),
               dynamic=False),
+    c.interface_spec(),
 )
 
 
@@ -109,9 +110,10 @@ class PIControllerNode(Node):
         self._latest_vdes_ns: int | None = None
         self._latest_vdes = 0.0
         self.stale = False
-        self.pub = self.create_publisher(JointState, c.TOPIC_PEDALS, c.COMMAND_QOS)
-        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
-        self.create_subscription(TwistStamped, c.TOPIC_V_DES, self._on_v_des, c.COMMAND_QOS)
+        self.io = c.NodeInterface(self, self.params["interface"])
+        self.pub = self.io.pub(JointState, "pedal_cmd")
+        self.io.sub(Odometry, "odom", self._on_odom)
+        self.io.sub(TwistStamped, "v_des", self._on_v_des)
         g = self.controller.gains
         self.get_logger().info(f"PI kp={g.kp:g} ki={g.ki:g} kff={g.kff:g}; trigger {self.trigger}")
 
@@ -152,7 +154,9 @@ class PIControllerNode(Node):
 
     # ---- callbacks ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
-        state = c.state_from_odometry(msg)
+        state = self.io.odom_state(msg)
+        if state is None:
+            return
         ns = state.t_ns
         if self._repeat_or_ignore(ns):
             return

@@ -34,6 +34,7 @@ SPECS = (
     ParamSpec("profile", "demo", "profile name (config/profiles/<name>.yaml) or YAML path", dynamic=False),
     ParamSpec("exit_when_done", False, "exit 0 after answering the first odometry past the profile's end",
               kind=BOOL),
+    c.interface_spec(),
 )
 
 
@@ -52,21 +53,23 @@ class ProfileDriverNode(Node):
         self.t_start_ns: int | None = None
         self.finished = Future()
         self.exit_code = 0
-        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
-        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
-        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        self.io = c.NodeInterface(self, self.params["interface"])
+        self.pub_steer = self.io.pub(JointState, "steering_cmd")
+        self.pub_vdes = self.io.pub(TwistStamped, "v_des")
+        self.io.sub(Odometry, "odom", self._on_odom)
         self.get_logger().info(f"profile {self.profile.name!r}, {self.profile.duration:g} s")
 
     def _on_odom(self, msg: Odometry) -> None:
-        if self.finished.done():
+        if self.finished.done() or self.io.odom_state(msg) is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
         if self.t_start_ns is None:
             self.t_start_ns = ns
         tau = (ns - self.t_start_ns) * 1e-9
         steer, v_des = self.profile(tau)
-        self.pub_steer.publish(c.steering_cmd_msg(ns, steer))
-        self.pub_vdes.publish(c.v_des_msg(ns, v_des))
+        base = self.io.frame("base_link")
+        self.pub_steer.publish(c.steering_cmd_msg(ns, steer, base))
+        self.pub_vdes.publish(c.v_des_msg(ns, v_des, base))
         if self.params["exit_when_done"] and tau >= self.profile.duration:
             self.get_logger().info(f"profile done at t={tau:.3f} s")
             self.finished.set_result(True)

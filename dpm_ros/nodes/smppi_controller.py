@@ -25,7 +25,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -52,13 +51,14 @@ _RANGES: dict[str, dict[str, Any]] = {
     "temperature": {"lo": 0.0, "lo_open": True, "hi": 1e9},
     "noise_steer_rate": {"lo": 0.0, "lo_open": True, "hi": 10.0}, "noise_accel": {"lo": 0.0, "lo_open": True, "hi": 50.0},
     "smooth_steer_rate": {"lo": 0.0, "hi": 1e6}, "smooth_accel": {"lo": 0.0, "hi": 1e6},
-    "steer_limit": {"lo": 0.0, "lo_open": True, "hi": 1.5}, "steer_rate_limit": {"lo": 0.0, "lo_open": True, "hi": 20.0},
+    "steer_limit": {"lo": 0.0, "lo_open": True, "hi": 1.5, "allow_nan": True},
+    "steer_rate_limit": {"lo": 0.0, "lo_open": True, "hi": 20.0, "allow_nan": True},
     "accel_limit": {"lo": 0.0, "lo_open": True, "hi": 50.0}, "speed_max": {"lo": 0.0, "lo_open": True, "hi": 40.0},
     "weight_track": {"lo": 0.0, "hi": 1e9}, "weight_circle": {"lo": 0.0, "hi": 1e9},
     "weight_slip": {"lo": 0.0, "hi": 1e9}, "slip_threshold": {"lo": 0.0, "lo_open": True, "hi": 1.5},
     "weight_speed": {"lo": 0.0, "hi": 1e9}, "seed": {"lo": 0, "hi": 2**31 - 1}, "threads": {"lo": 0, "hi": 256},
 }
-_STATIC = {"model", "track", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
+_STATIC = {"model", "vehicle", "track", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
 SPECS = (
     *(ParamSpec(name, default, desc, unit=unit, dynamic=name not in _STATIC,
                 kind=BOOL if isinstance(default, bool) else INT if isinstance(default, int) else
@@ -70,6 +70,12 @@ SPECS = (
               lo=0.0, lo_open=True, hi=3600.0, unit="s (sim)"),
     ParamSpec("publish_rollouts", 0, "publish this many sampled rollouts as markers (0: none)", kind=INT, lo=0, hi=4096),
     ParamSpec("publish_track", True, "publish the track edges once as markers (transient local)", dynamic=False),
+    ParamSpec("trigger", "odom", "odom: answer each odometry (lockstep, deterministic); timer: own clock every dt "
+              "on the newest odometry, publishing the previous plan shifted when a plan overruns (realtime)",
+              choices=("odom", "timer"), dynamic=False),
+    ParamSpec("odom_timeout", 0.5, "trigger timer: no new odometry for this long -> v_des 0, steering held",
+              lo=0.0, lo_open=True, hi=60.0, unit="s"),
+    c.interface_spec(),
 )
 
 
@@ -106,6 +112,7 @@ class SmppiControllerNode(Node):
             model, _, where = resolve_model(str(p["model"]))
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {p['model']!r}: {err}") from None
+        self.io = c.NodeInterface(self, p["interface"])
         self.values = p.values()
         self.core = build_controller(self.values, self.track, model=model, compile_now=False)
         self.risk_aware = bool(p["risk_aware"])
@@ -116,6 +123,14 @@ class SmppiControllerNode(Node):
         self._last: tuple[int, JointState, TwistStamped] | None = None
         self.cycle_s = 0.0
         self.where = where
+        import threading
+
+        self.trigger = p["trigger"]
+        self.loop = None                     # RealtimeLoop with trigger timer
+        self._core_lock = threading.Lock()   # the plan (worker thread) vs parameter changes
+        self._pub_lock = threading.Lock()    # worker and timer both publish commands
+        if self.trigger == "timer" and self.wait_for_risk and self.risk_aware:
+            self.wait_for_risk = False       # a realtime loop cannot wait: newest estimate within risk_timeout
         if p["compile"]:
             # Compile in a worker thread: the node stays responsive (SIGINT) meanwhile, and its topics
             # appear only when it is ready, so a lockstep run never sees the eager warm-up floats.
@@ -146,31 +161,39 @@ class SmppiControllerNode(Node):
 
     def _start(self) -> None:
         """Publishers and subscriptions: the node joins the control loop."""
-        p = self.params
-        self.pub_steer = self.create_publisher(JointState, c.TOPIC_STEERING, c.COMMAND_QOS)
-        self.pub_vdes = self.create_publisher(TwistStamped, c.TOPIC_V_DES, c.COMMAND_QOS)
-        self.pub_path = self.create_publisher(Path, c.TOPIC_CTRL_PATH, c.STATE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_CTRL_DIAG, c.STATE_QOS)
-        self.pub_rollouts = self.create_publisher(MarkerArray, c.TOPIC_CTRL_ROLLOUTS, c.STATE_QOS)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_track = self.create_publisher(MarkerArray, c.TOPIC_CTRL_TRACK, latched)
-        self.create_subscription(Odometry, c.TOPIC_ODOM, self._on_odom, c.STATE_QOS)
+        p, io = self.params, self.io
+        self.pub_steer = io.pub(JointState, "steering_cmd")
+        self.pub_vdes = io.pub(TwistStamped, "v_des")
+        self.pub_path = io.pub(Path, "predicted_path")
+        self.pub_diag = io.pub(DiagnosticArray, "diagnostics")
+        self.pub_rollouts = io.pub(MarkerArray, "rollouts")
+        self.pub_track = io.pub(MarkerArray, "track")
+        io.sub(Odometry, "odom", self._on_odom)
         if self.risk_aware:
-            self.create_subscription(Vector3Stamped, c.TOPIC_EST_STIFFNESS, self._on_risk, c.STATE_QOS)
+            io.sub(Vector3Stamped, "cornering_stiffness", self._on_risk)
         if p["publish_track"]:
-            self.pub_track.publish(track_markers(self.track))
+            self.pub_track.publish(track_markers(self.track, io.frame("map")))
+        if self.trigger == "timer":
+            from dpm_ros.mppi.realtime import RealtimeLoop
+
+            dt = self.core.smppi.config.dt
+            self.loop = RealtimeLoop(self._plan_job, self._publish_job,
+                                     stale_ticks=max(1, math.ceil(p["odom_timeout"] / dt - 1e-9)))
+            self._timer = self.create_timer(dt, self._on_tick)
         mode = "DPM-R (risk-aware v_ref)" if self.risk_aware else f"fixed v_ref {p['v_ref']:g} m/s"
-        self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {self.where}; {mode}")
+        self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {self.where}; "
+                               f"{mode}; trigger {self.trigger}")
 
     def _on_change(self, names: set[str]) -> None:
         from dpm_ros.mppi.settings import build_costs, risk_law, smppi_config
 
         self.values = self.params.values()
-        self.core.smppi.reconfigure(build_costs(self.values, self.track), smppi_config(self.values))
-        if self.core.risk is not None:
-            self.core.risk = risk_law(self.values)
-        self.core.v_ref_fixed = float(self.values["v_ref"])
-        self.core.v_ref_rise = float(self.values["risk_v_ref_rise"])
+        with self._core_lock:
+            self.core.smppi.reconfigure(build_costs(self.values, self.track), smppi_config(self.values))
+            if self.core.risk is not None:
+                self.core.risk = risk_law(self.values)
+            self.core.v_ref_fixed = float(self.values["v_ref"])
+            self.core.v_ref_rise = float(self.values["risk_v_ref_rise"])
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     def _on_risk(self, msg: Vector3Stamped) -> None:
@@ -186,8 +209,16 @@ class SmppiControllerNode(Node):
                 self._compute(ns, self._odom.pop(ns), self._risk.pop(ns))
 
     def _on_odom(self, msg: Odometry) -> None:
-        state = c.state_from_odometry(msg)
+        state = self.io.odom_state(msg)
+        if state is None:
+            return
         ns = state.t_ns
+        if self.loop is not None:
+            if all(math.isfinite(v) for v in state[1:]):
+                self.loop.on_state(ns, state)
+            else:
+                self.get_logger().warning("non-finite odometry ignored", throttle_duration_sec=5.0)
+            return
         if self._last is not None:
             if ns == self._last[0]:
                 self.pub_steer.publish(self._last[1])
@@ -212,41 +243,96 @@ class SmppiControllerNode(Node):
             self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)
 
     def _publish(self, ns: int, steer: float, v_des: float) -> None:
-        ms, mv = c.steering_cmd_msg(ns, steer), c.v_des_msg(ns, v_des)
-        self.pub_steer.publish(ms)
-        self.pub_vdes.publish(mv)
+        base = self.io.frame("base_link")
+        ms, mv = c.steering_cmd_msg(ns, steer, base), c.v_des_msg(ns, v_des, base)
+        with self._pub_lock:
+            self.pub_steer.publish(ms)
+            self.pub_vdes.publish(mv)
         self._last = (ns, ms, mv)
 
-    def _compute(self, ns: int, state: c.OdomState, delta_c_alpha: float | None) -> None:
-        t0 = time.perf_counter()
+    def _plan(self, ns: int, state: c.OdomState, delta_c_alpha: float | None):
+        """One SMPPI iteration on ``state`` -> (ControlOutput, ΔCα used)."""
         if delta_c_alpha is not None and math.isinf(delta_c_alpha):    # estimate missing: cautious v_ref
             self.get_logger().warning("no fresh ΔCα estimate: v_ref = v_min", throttle_duration_sec=5.0)
             delta_c_alpha = 1e12
-        n_roll = int(self.params["publish_rollouts"])
-        out = self.core.step(ns, (state.vx, state.vy, state.r), (state.x, state.y, state.yaw), delta_c_alpha,
-                             n_rollouts=n_roll)
+        with self._core_lock:
+            out = self.core.step(ns, (state.vx, state.vy, state.r), (state.x, state.y, state.yaw), delta_c_alpha,
+                                 n_rollouts=int(self.params["publish_rollouts"]))
+        return out, delta_c_alpha
+
+    def _compute(self, ns: int, state: c.OdomState, delta_c_alpha: float | None) -> None:
+        t0 = time.perf_counter()
+        out, used = self._plan(ns, state, delta_c_alpha)
         self._publish(ns, out.steer, out.v_des)
         self.cycle_s = time.perf_counter() - t0
+        self._publish_plan(ns, out, used)
+
+    def _publish_plan(self, ns: int, out, delta_c_alpha: float | None, extra: tuple = ()) -> None:
         stamp = c.ns_to_stamp(ns)
-        self.pub_path.publish(path_msg(stamp, out.plan.trajectory))
-        if n_roll and out.plan.rollouts is not None:
-            self.pub_rollouts.publish(rollout_markers(stamp, out.plan.rollouts))
-        diag = DiagnosticArray()
-        diag.header.stamp = stamp
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{NODE_NAME}/smppi", hardware_id="dpm_ros",
-                              message="ok")
-        st.values = [KeyValue(key=k, value=f"{v:.6g}") for k, v in (
+        self.pub_path.publish(path_msg(stamp, out.plan.trajectory, self.io.frame("map")))
+        if out.plan.rollouts is not None and int(self.params["publish_rollouts"]):
+            self.pub_rollouts.publish(rollout_markers(stamp, out.plan.rollouts, self.io.frame("map")))
+        self._publish_diag(ns, "ok", DiagnosticStatus.OK, (
             ("cycle_ms", 1000 * self.cycle_s), ("plan_ms", 1000 * out.plan.seconds), ("min_cost", out.plan.min_cost),
             ("mean_cost", out.plan.mean_cost), ("effective_samples", out.plan.effective_samples),
-            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha))]
+            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha), *extra))
+
+    def _publish_diag(self, ns: int, message: str, level: int, values) -> None:
+        diag = DiagnosticArray()
+        diag.header.stamp = c.ns_to_stamp(ns)
+        st = DiagnosticStatus(level=level, name=f"{NODE_NAME}/smppi", hardware_id="dpm_ros", message=message)
+        st.values = [KeyValue(key=k, value=f"{v:.6g}") for k, v in values]
         diag.status = [st]
         self.pub_diag.publish(diag)
 
+    # ---- trigger timer: the realtime loop ---------------------------------------------------------
+    def _on_tick(self) -> None:
+        self.loop.tick()
 
-def path_msg(stamp, traj) -> Path:
+    def _plan_job(self, ns: int, state: c.OdomState):
+        """Worker thread: the risk estimate to use now, then one plan (see RealtimeLoop)."""
+        from dpm_ros.mppi.realtime import PlanOutput
+
+        t0 = time.perf_counter()
+        risk = None
+        if self.risk_aware:
+            fresh = (self._latest_risk is not None
+                     and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"]))
+            risk = self._latest_risk[1] if fresh else math.inf
+        out, used = self._plan(ns, state, risk)
+        self.cycle_s = time.perf_counter() - t0
+        return PlanOutput(out.steer, out.v_des, out.plan.actions.detach().cpu().numpy(), (out, used))
+
+    def _loop_counters(self) -> tuple:
+        st = self.loop.stats
+        return (("ticks", st.ticks), ("overruns", st.overruns), ("late_plans", st.late),
+                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale))
+
+    def _publish_job(self, ns: int, steer: float, v_des: float, kind: str, out) -> None:
+        self._publish(ns, steer, v_des)
+        if out is not None:
+            ctrl, used = out.extra
+            self._publish_plan(ns, ctrl, used, self._loop_counters())
+            return
+        if kind == "stop":
+            self.get_logger().warning("no fresh odometry: v_des 0, steering held", throttle_duration_sec=5.0)
+        elif self.loop.stats.overruns:
+            self.get_logger().warning(f"plan overran the {self.core.smppi.config.dt:g} s period: sent the previous "
+                                      f"plan shifted ({self.loop.stats.overruns} overruns so far)",
+                                      throttle_duration_sec=5.0)
+        self._publish_diag(ns, kind, DiagnosticStatus.WARN, (("cycle_ms", 1000 * self.cycle_s),
+                                                             *self._loop_counters()))
+
+    def destroy_node(self) -> None:
+        if self.loop is not None:
+            self.loop.close(wait=True)
+        super().destroy_node()
+
+
+def path_msg(stamp, traj, frame: str = c.FRAME_MAP) -> Path:
     """nav_msgs/Path of a predicted trajectory (T, 6: px, py, yaw, …) in ``map``."""
     msg = Path()
-    msg.header.stamp, msg.header.frame_id = stamp, c.FRAME_MAP
+    msg.header.stamp, msg.header.frame_id = stamp, frame
     for px, py, yaw in traj[:, :3].tolist():
         ps = PoseStamped()
         ps.header = msg.header
@@ -256,14 +342,14 @@ def path_msg(stamp, traj) -> Path:
     return msg
 
 
-def rollout_markers(stamp, rollouts) -> MarkerArray:
+def rollout_markers(stamp, rollouts, frame: str = c.FRAME_MAP) -> MarkerArray:
     """Sampled rollouts (n, T, 2) as LINE_STRIP markers in ``map``."""
     from geometry_msgs.msg import Point
 
     out = MarkerArray()
     for i, line in enumerate(rollouts.tolist()):
         m = Marker()
-        m.header.stamp, m.header.frame_id = stamp, c.FRAME_MAP
+        m.header.stamp, m.header.frame_id = stamp, frame
         m.ns, m.id, m.type, m.action = "rollouts", i, Marker.LINE_STRIP, Marker.ADD
         m.scale.x = 0.05
         m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.4, 1.0, 0.3
@@ -272,7 +358,7 @@ def rollout_markers(stamp, rollouts) -> MarkerArray:
     return out
 
 
-def track_markers(track) -> MarkerArray:
+def track_markers(track, frame: str = c.FRAME_MAP) -> MarkerArray:
     """Centre line and edges of ``track`` as LINE_STRIP markers in ``map``."""
     import numpy as np
     from geometry_msgs.msg import Point
@@ -285,7 +371,7 @@ def track_markers(track) -> MarkerArray:
     n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     for i, off in enumerate((0.0, 0.5 * track.width, -0.5 * track.width)):
         m = Marker()
-        m.header.frame_id = c.FRAME_MAP
+        m.header.frame_id = frame
         m.ns, m.id, m.type, m.action = "track", i, Marker.LINE_STRIP, Marker.ADD
         m.scale.x = 0.1 if off == 0 else 0.2
         m.color.r = m.color.g = m.color.b = 0.5 if off == 0 else 0.9

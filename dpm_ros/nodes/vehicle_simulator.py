@@ -94,7 +94,12 @@ SPECS = (
               "other output (actuators, ground truth) has a subscriber", kind=BOOL, dynamic=False),
     ParamSpec("max_duration", 0.0, "stop and exit 0 after this much sim time; 0 = unlimited", lo=0.0,
               unit="s (sim)"),
+    c.interface_spec(),
 )
+
+#: ground-truth topic (common.TOPIC_GT_*) -> its key in the interface file
+_GT_KEYS = {c.TOPIC_GT_FRONT_WRENCH: "front_axle_wrench", c.TOPIC_GT_REAR_WRENCH: "rear_axle_wrench",
+            c.TOPIC_GT_SLIP: "slip_angles", c.TOPIC_GT_WHEELS: "wheels", c.TOPIC_GT_STATUS: "vehicle_status"}
 
 
 def _refuse_sim_time(name: str, value: Any) -> str | None:
@@ -146,15 +151,15 @@ class VehicleSimulatorNode(Node):
 
         # publishers / subscriptions / service
         self.pub_clock = self.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS) if p["publish_clock"] else None
-        self.pub_odom = self.create_publisher(c.Odometry, c.TOPIC_ODOM, c.STATE_QOS)
-        self.pub_act = self.create_publisher(JointState, c.TOPIC_ACTUATORS, c.STATE_QOS)
+        self.io = io = c.NodeInterface(self, p["interface"])
+        self.pub_odom = io.pub(c.Odometry, "odom")
+        self.pub_act = io.pub(JointState, "actuators")
         self.pub_gt: dict[str, Any] = {}
         if p["publish_ground_truth"]:
-            self.pub_gt = {topic: self.create_publisher(t, topic, c.GROUND_TRUTH_QOS)
-                           for topic, t in c.GROUND_TRUTH_TYPES.items()}
+            self.pub_gt = {topic: io.pub(t, _GT_KEYS[topic]) for topic, t in c.GROUND_TRUTH_TYPES.items()}
         self.subs = {
-            "steering": self.create_subscription(JointState, c.TOPIC_STEERING, self._on_steering, c.COMMAND_QOS),
-            "pedals": self.create_subscription(JointState, c.TOPIC_PEDALS, self._on_pedals, c.COMMAND_QOS),
+            "steering": io.sub(JointState, "steering_cmd", self._on_steering),
+            "pedals": io.sub(JointState, "pedal_cmd", self._on_pedals),
         }
         self.create_service(Trigger, c.SERVICE_RESET, self._on_reset)
 
@@ -311,13 +316,16 @@ class VehicleSimulatorNode(Node):
         return self.steer, throttle, brake
 
     # ---- stepping -----------------------------------------------------------------------------
+    def _odometry(self, obs: Any, ns: int) -> c.Odometry:
+        return c.odometry_msg(obs, ns, self.io.frame("map"), self.io.frame("base_link"))
+
     def _publish(self) -> None:
         ns = self.now_ns
         obs = self.sim.observation
         if self.pub_clock is not None:
             self.pub_clock.publish(c.clock_msg(ns))
-        self.pub_odom.publish(c.odometry_msg(obs, ns))
-        self.pub_act.publish(c.actuators_msg(obs, ns))
+        self.pub_odom.publish(self._odometry(obs, ns))
+        self.pub_act.publish(c.actuators_msg(obs, ns, self.io.frame("base_link")))
         if self.pub_gt:
             for topic, msg in c.ground_truth_msgs(obs, ns, self.track.name).items():
                 self.pub_gt[topic].publish(msg)
@@ -404,7 +412,7 @@ class VehicleSimulatorNode(Node):
             self.get_logger().warning("lockstep: waiting for the first commands",
                                       throttle_duration_sec=5.0)
         if wall - self._last_send >= self.lockstep_resend:
-            self.pub_odom.publish(c.odometry_msg(self.sim.observation, self.now_ns))
+            self.pub_odom.publish(self._odometry(self.sim.observation, self.now_ns))
             self._last_send = wall
 
     # ---- reset --------------------------------------------------------------------------------

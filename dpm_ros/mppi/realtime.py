@@ -1,0 +1,162 @@
+"""The controller's own 10 Hz clock for realtime runs (no lockstep): a command on every tick, on time.
+
+In lockstep the simulator waits for each answer; a realtime simulator (wall time, or its own
+/clock) does not.  :class:`RealtimeLoop` is what the ``smppi_controller`` node runs with
+``trigger: timer``: each tick takes the newest odometry and starts one plan on a worker thread;
+the plan's command is published as soon as it is ready, if that is before the next tick.  When
+the previous plan is still running at a tick (an **overrun**), or no new odometry came, it
+publishes the previous plan shifted by the ticks since it was made (its open-loop continuation)
+instead, and counts it.  No odometry for ``stale_ticks`` ticks: v_des 0 with the steering held.
+A late plan is never published (that would break the rate), but it becomes the fallback.
+No ROS import: the node passes in ``plan`` and ``publish``; tests drive ``tick()`` by hand.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger("dpm_ros.realtime")
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    plans: int = 0          # plans started
+    on_time: int = 0        # plans whose command went out before the next tick
+    late: int = 0           # plans that finished after the next tick (their command was not sent)
+    overruns: int = 0       # ticks that found the previous plan still running (fallback sent)
+    repeats: int = 0        # ticks without new odometry (fallback sent)
+    stale: int = 0          # ticks with odometry older than stale_ticks (stop sent)
+    errors: int = 0         # plans that raised
+
+
+@dataclass(frozen=True)
+class PlanOutput:
+    """What ``plan`` returns: the command now, the whole sequence (T, 2) for fallbacks, and anything else."""
+
+    steer: float
+    v_des: float
+    actions: np.ndarray
+    extra: Any = None
+
+
+Plan = Callable[[int, Any], PlanOutput]
+#: publish(stamp_ns, steer, v_des, kind, output): kind is "plan" | "fallback" | "stop"; output None unless "plan"
+Publish = Callable[[int, float, float, str, "PlanOutput | None"], None]
+
+
+class RealtimeLoop:
+    def __init__(self, plan: Plan, publish: Publish, stale_ticks: int = 5) -> None:
+        if stale_ticks < 1:
+            raise ValueError("stale_ticks must be >= 1")
+        self._plan, self._publish = plan, publish
+        self.stale_ticks = int(stale_ticks)
+        self.stats = LoopStats()
+        self._lock = threading.Lock()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="smppi_plan")
+        self._future: Future | None = None
+        self._tick = 0
+        self._latest: tuple[int, Any, int] | None = None   # (stamp, payload, tick it arrived in)
+        self._planned_stamp: int | None = None
+        self._fallback: tuple[int, np.ndarray] | None = None   # (tick the plan started, actions)
+        self._last_steer = 0.0
+        self._closed = False
+
+    # ---- inputs ---------------------------------------------------------------------------------
+    def on_state(self, stamp_ns: int, payload: Any) -> None:
+        """Newest odometry (older or repeated stamps are ignored)."""
+        with self._lock:
+            if self._latest is None or stamp_ns > self._latest[0]:
+                self._latest = (int(stamp_ns), payload, self._tick)
+
+    def reset_plan(self) -> None:
+        """Forget the fallback (e.g. after a reset of the vehicle)."""
+        with self._lock:
+            self._fallback = None
+            self._planned_stamp = None
+
+    # ---- the clock ------------------------------------------------------------------------------
+    def tick(self) -> str:
+        """One control period: returns what was done ("idle", "plan", "overrun", "repeat", "stale")."""
+        with self._lock:
+            if self._closed:
+                return "idle"
+            self._tick += 1
+            tick = self._tick
+            self.stats.ticks += 1
+            latest = self._latest
+            busy = self._future is not None and not self._future.done()
+        if latest is None:
+            return "idle"
+        stamp, payload, arrived = latest
+        if tick - arrived > self.stale_ticks:
+            self.stats.stale += 1
+            self._send(stamp, self._last_steer, 0.0, "stop", None)
+            return "stale"
+        if busy:
+            self.stats.overruns += 1
+            self._send_fallback(stamp, tick)
+            return "overrun"
+        if stamp == self._planned_stamp:
+            self.stats.repeats += 1
+            self._send_fallback(stamp, tick)
+            return "repeat"
+        self._planned_stamp = stamp
+        self.stats.plans += 1
+        self._future = self._pool.submit(self._run, tick, stamp, payload)
+        return "plan"
+
+    def _run(self, tick: int, stamp: int, payload: Any) -> None:
+        try:
+            out = self._plan(stamp, payload)
+        except Exception:  # noqa: BLE001 - a failing plan must not kill the loop; the next tick falls back
+            self.stats.errors += 1
+            log.exception("plan failed")
+            return
+        with self._lock:
+            self._fallback = (tick, np.asarray(out.actions, dtype=np.float64).reshape(-1, 2))
+            on_time = tick == self._tick and not self._closed
+            if on_time:
+                self.stats.on_time += 1
+            else:
+                self.stats.late += 1
+        if on_time:
+            self._send(stamp, out.steer, out.v_des, "plan", out)
+
+    def _send_fallback(self, stamp: int, tick: int) -> None:
+        with self._lock:
+            fb = self._fallback
+        if fb is None:                      # nothing planned yet: stand still, wheel straight
+            self._send(stamp, self._last_steer, 0.0, "stop", None)
+            return
+        made, actions = fb
+        j = min(max(tick - made, 0), len(actions) - 1)
+        self._send(stamp, float(actions[j, 0]), float(actions[j, 1]), "fallback", None)
+
+    def _send(self, stamp: int, steer: float, v_des: float, kind: str, out: PlanOutput | None) -> None:
+        self._last_steer = steer
+        self._publish(stamp, steer, v_des, kind, out)
+
+    # ---- shutdown -------------------------------------------------------------------------------
+    def close(self, wait: bool = True) -> None:
+        with self._lock:
+            self._closed = True
+        self._pool.shutdown(wait=wait, cancel_futures=True)
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until the running plan (if any) finished; True when idle (for tests)."""
+        fut = self._future
+        if fut is None:
+            return True
+        try:
+            fut.result(timeout=timeout)
+        except Exception:  # noqa: BLE001 - errors are counted in _run
+            pass
+        return fut.done()

@@ -1,0 +1,112 @@
+"""The few vehicle numbers the learned models, the controller and the training driver need.
+
+m, Iz, lf, lr (and the static Fz split) for the DPM's physics layers; the steering angle and rate
+limits for the controller's action bounds and the maneuver driver.  They come from a vehicle
+YAML: either our simulator's full ``config/vehicle.yaml`` or a short file for *your* car with only
+the ``chassis`` and ``steering`` blocks (see ``config/vehicles/example_car.yaml``).  Entries are
+``{value: ..., source: ...}`` as in the full file, or bare numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from dpm_ros.vehicle.errors import VehicleConfigError
+
+_REQUIRED = ("chassis.mass", "chassis.yaw_inertia", "chassis.wheelbase", "chassis.cg_to_front_axle",
+             "steering.max_angle", "steering.max_rate")
+
+
+@dataclass(frozen=True)
+class Chassis:
+    mass: float                  # [kg]
+    yaw_inertia: float           # [kg m²]
+    wheelbase: float             # [m]
+    lf: float                    # CoG to front axle [m]
+    max_steer: float             # road-wheel angle bound [rad]
+    max_steer_rate: float        # [rad/s]
+    gravity: float = 9.81
+    front_load_share: float | None = None   # static Fz front / total; None: lr / L (CoG position)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for k in ("mass", "yaw_inertia", "wheelbase", "lf", "max_steer", "max_steer_rate", "gravity"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise VehicleConfigError(f"{self.source or 'vehicle'}: {k} must be a positive number, got {v!r}")
+        if not self.lf < self.wheelbase:
+            raise VehicleConfigError(f"{self.source or 'vehicle'}: cg_to_front_axle {self.lf} must be < wheelbase "
+                                     f"{self.wheelbase}")
+        if self.max_steer >= 1.5:
+            raise VehicleConfigError(f"{self.source or 'vehicle'}: steering.max_angle {self.max_steer} rad is not a "
+                                     "road-wheel angle")
+        if self.front_load_share is not None and not 0.0 < self.front_load_share < 1.0:
+            raise VehicleConfigError(f"{self.source or 'vehicle'}: front_load_share must be in (0, 1)")
+
+    @property
+    def lr(self) -> float:
+        return self.wheelbase - self.lf
+
+    def model_constants(self) -> Any:
+        """The DPM's :class:`~dpm_ros.models.config.VehicleConstants`."""
+        from dpm_ros.models.config import VehicleConstants
+
+        return VehicleConstants(mass=self.mass, yaw_inertia=self.yaw_inertia, lf=self.lf, lr=self.lr,
+                                gravity=self.gravity, front_load_share=self.front_load_share)
+
+
+def _value(entry: Any, name: str, path: str) -> float:
+    v = entry.get("value") if isinstance(entry, dict) else entry
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise VehicleConfigError(f"vehicle config {path}: {name} must be a number (or {{value, source}}), got {v!r}")
+    return float(v)
+
+
+def load_chassis(path: str | Path | None = None) -> Chassis:
+    """The chassis and steering numbers of a vehicle YAML ('' / None: the shipped ``config/vehicle.yaml``)."""
+    import yaml
+
+    if not path:
+        from dpm_ros.paths import config_file
+
+        path = config_file("vehicle.yaml")
+    path = Path(path).expanduser()
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise VehicleConfigError(f"cannot read vehicle config {path}: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise VehicleConfigError(f"vehicle config {path} is not valid YAML: {err}") from None
+    if not isinstance(doc, dict):
+        raise VehicleConfigError(f"vehicle config {path}: expected a mapping of sections")
+    flat: dict[str, Any] = {}
+    for section in ("chassis", "steering"):
+        block = doc.get(section) or {}
+        if not isinstance(block, dict):
+            raise VehicleConfigError(f"vehicle config {path}: section {section!r} must be a mapping")
+        for key, entry in block.items():
+            flat[f"{section}.{key}"] = entry
+    missing = [k for k in _REQUIRED if k not in flat]
+    if missing:
+        raise VehicleConfigError(f"vehicle config {path}: missing {', '.join(missing)}")
+    num = {k: _value(flat[k], k, str(path)) for k in flat if k in _REQUIRED or k in (
+        "chassis.gravity", "chassis.front_load_share")}
+    return Chassis(mass=num["chassis.mass"], yaw_inertia=num["chassis.yaw_inertia"],
+                   wheelbase=num["chassis.wheelbase"], lf=num["chassis.cg_to_front_axle"],
+                   max_steer=num["steering.max_angle"], max_steer_rate=num["steering.max_rate"],
+                   gravity=num.get("chassis.gravity", 9.81), front_load_share=num.get("chassis.front_load_share"),
+                   source=str(path))
+
+
+def chassis_of(params: Any = None) -> Chassis:
+    """A :class:`Chassis` from itself, a full :class:`~dpm_ros.vehicle.VehicleParams`, or None (the shipped car)."""
+    if params is None:
+        return load_chassis()
+    if isinstance(params, Chassis):
+        return params
+    return Chassis(mass=params.mass, yaw_inertia=params.yaw_inertia, wheelbase=params.wheelbase, lf=params.lf,
+                   max_steer=float(params["steering.max_angle"]), max_steer_rate=float(params["steering.max_rate"]),
+                   gravity=float(params["chassis.gravity"]), source=getattr(params, "path", ""))
