@@ -7,6 +7,7 @@ dataset:
   test_fraction: 0.3  # 7:3 split (paper IV-B), by 20 s segments
   segment_s: 20.0
   seed: 0             # split seed (fixed across model seeds so every run sees the same split)
+  step_tolerance: 0.25  # stamp steps within ±25 % of dt count as one period (wall-time bags jitter)
 model:
   hidden: [64, 64, 64]   # three ReLU hidden layers + the output layer = four FC layers
 train:

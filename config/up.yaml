@@ -8,3 +8,6 @@ mode: realtime         # realtime (10 Hz wall clock) | lockstep (as fast as the 
 record: ""             # bag directory to record everything into; "" = no recording
 duration: 0.0          # [s sim] stop after this long; 0 = until Ctrl-C
 controller_params: {}  # extra smppi_controller parameters, e.g. {samples: 512}
+external: false        # true: no simulator of ours; drive the one behind `interface` (see msg_docs/driving_your_own_simulator.md)
+interface: ""          # topic contract YAML ("" = config/interface.yaml defaults)
+model: ""              # controller (and estimator) model file ("" = the shipped model)

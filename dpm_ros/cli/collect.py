@@ -27,6 +27,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="training friction levels (default 0.4,0.5,...,1.0)")
     p.add_argument("--compression", choices=("none", "zstd", "lz4"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--dry-run", action="store_true", help="print the plan and exit")
+    p.add_argument("--external", action="store_true",
+                   help="drive YOUR simulator (already running) over the topics of --interface; default "
+                        "maneuvers slide,random, default 20 minutes; friction is your simulator's")
+    p.add_argument("--interface", type=Path, default=None, help="topic contract YAML (with --external)")
+    p.add_argument("--maneuvers", type=lambda t: [v for v in t.split(",") if v], default=None,
+                   help="maneuvers to drive (default: all four; with --external slide,random)")
+    p.add_argument("--v-max", type=positive_float, default=None, help="highest v_des [m/s] (default 40 km/h)")
     p.set_defaults(func=run)
 
 
@@ -34,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
     from dpm_ros.driving.campaign import plan_summary, training_campaign, validation_campaign
     from dpm_ros.experiments.collect import collect
 
+    if args.external:
+        return run_external(args)
     if args.validation:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
         plan = validation_campaign(minutes=args.minutes or 4.0, seed=1 if args.seed is None else args.seed, **kw)
@@ -41,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
         if args.mu_levels:
             kw["mu_levels"] = args.mu_levels
+        if args.maneuvers:
+            kw["maneuvers"] = args.maneuvers
+        if args.v_max:
+            kw["v_max"] = args.v_max
         plan = training_campaign(minutes=args.minutes or 70.0, seed=0 if args.seed is None else args.seed, **kw)
     if args.max_episodes is not None:
         plan = plan[: max(0, args.max_episodes)]
@@ -51,5 +64,35 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {ep.name:<28} {ep.track:<12} {ep.duration:6.1f} s  seed {ep.seed}")
         return 0
     out = collect(plan, args.out, compression=args.compression)
+    print(f"wrote {len(plan)} bags and {out / 'campaign.yaml'}")
+    return 0
+
+
+def run_external(args: argparse.Namespace) -> int:
+    from dpm_ros.driving.campaign import external_campaign, plan_summary
+    from dpm_ros.experiments.collect_external import collect_external
+    from dpm_ros.graph.env import session_env
+    from dpm_ros.graph.stack import StackSettings, interface_of
+
+    if args.validation or args.mu_levels:
+        raise ValueError("--external: friction is your simulator's; --validation / --mu-levels do not apply")
+    kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
+    if args.maneuvers:
+        kw["maneuvers"] = args.maneuvers
+    if args.v_max:
+        kw["v_max"] = args.v_max
+    plan = external_campaign(minutes=args.minutes or 20.0, seed=0 if args.seed is None else args.seed, **kw)
+    if args.max_episodes is not None:
+        plan = plan[: max(0, args.max_episodes)]
+    settings = StackSettings(interface=str(args.interface or ""), external=True)
+    iface = interface_of(settings)
+    summary = plan_summary(plan)
+    print(f"collect --external: {len(plan)} episodes, {summary['total'] / 60:.1f} minutes of your simulator's time "
+          f"-> {args.out}; odometry on {iface.topics['odom'].absolute}, ROS_DOMAIN_ID={session_env()['ROS_DOMAIN_ID']}")
+    if args.dry_run:
+        for ep in plan:
+            print(f"  {ep.name:<28} {ep.duration:6.1f} s  seed {ep.seed}")
+        return 0
+    out = collect_external(plan, args.out, settings, compression=args.compression)
     print(f"wrote {len(plan)} bags and {out / 'campaign.yaml'}")
     return 0

@@ -1,11 +1,16 @@
 """``dpm-ros up``: start the closed-loop graph — vehicle_simulator, pi_controller, dpm_estimator,
 smppi_controller and optionally bag_recorder — as separate processes, until Ctrl-C.
 
+``--external``: no simulator of ours.  The stack (PI unless your simulator takes v_des,
+estimator, controller, recorder) drives whatever publishes odometry on the topics of
+``--interface`` (topic names, QoS, frames, sim or wall time, controller trigger: see
+``config/interface.yaml`` and msg_docs/driving_your_own_simulator.md).
+
 For machines without ``ros2 launch``; ``launch/drive.launch.py`` starts the same on a full ROS
 install.  Settings: ``config/up.yaml`` (``--config``), flags override it.  Node logs go to
 ``--log-dir``; the DDS domain is this machine only (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
 with the ``ROS_DOMAIN_ID`` of the environment (or a free one), printed at start so other tools
-(``ros2 topic echo``, Foxglove's bridge) can join it.
+(``ros2 topic echo``, Foxglove's bridge, your simulator) can join it.
 """
 
 from __future__ import annotations
@@ -24,7 +29,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--controller", choices=("dpmr", "dpm", "ffnn"), default=None)
     p.add_argument("--mode", choices=("realtime", "lockstep"), default=None)
     p.add_argument("--record", type=Path, default=None, help="bag directory")
-    p.add_argument("--duration", type=float, default=None, help="[s sim] 0 = until Ctrl-C")
+    p.add_argument("--duration", type=float, default=None,
+                   help="[s sim; wall with --external] 0 = until Ctrl-C")
+    p.add_argument("--external", action="store_true", help="drive an external simulator (no vehicle_simulator)")
+    p.add_argument("--interface", type=Path, default=None, help="topic contract YAML (default: config/interface.yaml)")
+    p.add_argument("--model", type=Path, default=None,
+                   help="model file for the controller (and the estimator with dpm/dpmr); default: the shipped one")
     p.add_argument("--log-dir", type=Path, default=Path("runs/up/logs"))
     p.set_defaults(func=run)
 
@@ -38,57 +48,72 @@ def load_up_config(path: Path | None) -> dict:
     if not path.is_file():
         raise ValueError(f"run settings {path} do not exist")
     doc = yaml.safe_load(path.read_text()) or {}
-    known = {"track", "mu", "controller", "mode", "record", "duration", "controller_params"}
+    known = {"track", "mu", "controller", "mode", "record", "duration", "controller_params", "external",
+             "interface", "model"}
     unknown = set(doc) - known
     if unknown:
         raise ValueError(f"{path}: unknown keys {sorted(unknown)} (known: {sorted(known)})")
     return doc
 
 
+def settings_from(cfg: dict):
+    from dpm_ros.graph.stack import StackSettings
+
+    return StackSettings(controller=str(cfg.get("controller", "dpmr")), track=str(cfg.get("track", "circle")),
+                         model=str(cfg.get("model") or ""), interface=str(cfg.get("interface") or ""),
+                         external=bool(cfg.get("external", False)), record=str(cfg.get("record") or ""),
+                         controller_params=dict(cfg.get("controller_params") or {}))
+
+
 def run(args: argparse.Namespace) -> int:
-    from dpm_ros.experiments.control_experiments import controller_params
     from dpm_ros.graph.env import environment, session_env
+    from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
+    from dpm_ros.graph.stack import controller_node_params, interface_of, start_stack
     from dpm_ros.paths import config_file
 
     cfg = load_up_config(args.config)
     for key in ("track", "mu", "controller", "mode", "duration"):
         if getattr(args, key) is not None:
             cfg[key] = getattr(args, key)
-    if args.record is not None:
-        cfg["record"] = str(args.record)
-    kind = cfg.get("controller", "dpmr")
-    if kind not in ("dpmr", "dpm", "ffnn"):
-        raise ValueError(f"controller must be dpmr, dpm or ffnn, got {kind!r}")
-    track = str(cfg.get("track", "circle"))
-    ctrl = {**controller_params(kind), "track": track, **(cfg.get("controller_params") or {})}
-    # the simulator's first step waits until every odometry reader is matched (PI, controller, estimator,
-    # recorder), so a recording starts with t0
-    readers = 2 + bool(ctrl["risk_aware"]) + bool(cfg.get("record"))
-    sim = {"mode": cfg.get("mode", "realtime"), "track": track, "max_duration": float(cfg.get("duration") or 0.0),
-           "wait_for_subscribers": readers, "wait_for_all_outputs": bool(cfg.get("record"))}
-    if cfg.get("mu") is not None:
-        sim["mu"] = float(cfg["mu"])
+    for key in ("record", "interface", "model"):
+        if getattr(args, key) is not None:
+            cfg[key] = str(getattr(args, key))
+    if args.external:
+        cfg["external"] = True
+    settings = settings_from(cfg)
+    iface = interface_of(settings)
+    ctrl = controller_node_params(settings, iface)
+    duration = float(cfg.get("duration") or 0.0)
     env = session_env()
-    print(f"up: {kind.upper()} on {track} (μ {cfg.get('mu')}), {sim['mode']}, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, "
+    where = (f"external simulator ({iface.source}; {iface.external.speed_command}, "
+             f"{'sim' if iface.external.use_sim_time else 'wall'} time, trigger {iface.external.controller_trigger})"
+             if settings.external else f"{settings.track} (μ {cfg.get('mu')}), {cfg.get('mode', 'realtime')}")
+    print(f"up: {settings.controller.upper()} on {where}, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, "
           f"logs in {args.log_dir}; Ctrl-C stops")
-    from dpm_ros.graph.monitor import GraphMonitor
-
-    with environment(env), GraphMonitor(topics=("steering_cmd", "v_des", "pedal_cmd")) as probe, \
+    with environment(env), GraphMonitor(topics=("steering_cmd", "v_des"), interface=iface) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph:
-        if cfg.get("record"):
-            graph.start("bag_recorder", params_files=[config_file("bag_recorder.yaml")],
-                        params={"output": str(cfg["record"]), "compression": "zstd"})
-        graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
-        if ctrl["risk_aware"]:
-            graph.start("dpm_estimator", params_files=[config_file("dpm_estimator.yaml")])
-        graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")], params=ctrl)
-        # the simulator starts once the controller is ready (it compiles first): no failsafe braking at t0
+        start_stack(graph, settings)
+        # our simulator starts once the controller is ready (it compiles first): no failsafe braking at t0
         if not probe.wait_for_publishers(timeout=300.0):
             raise RuntimeError(f"the controller did not come up within 300 s; node logs in {args.log_dir}")
-        simulator = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")], params=sim)
+        watched = None
+        if settings.external:
+            print(f"up: controller ready; waiting for odometry on {iface.topics['odom'].absolute}")
+        else:
+            # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder)
+            readers = 2 + bool(ctrl["risk_aware"]) + bool(settings.record)
+            sim = {"mode": cfg.get("mode", "realtime"), "track": settings.track, "max_duration": duration,
+                   "wait_for_subscribers": readers, "wait_for_all_outputs": bool(settings.record)}
+            if settings.interface:
+                sim["interface"] = str(Path(settings.interface).resolve())
+            if cfg.get("mu") is not None:
+                sim["mu"] = float(cfg["mu"])
+            watched = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
+                                  params=sim)
+        t_end = time.monotonic() + duration if settings.external and duration > 0 else None
         try:
-            while simulator.running() and all(p.running() for p in graph.processes):
+            while all(p.running() for p in graph.processes) and (t_end is None or time.monotonic() < t_end):
                 time.sleep(0.2)
         except KeyboardInterrupt:
             print("up: stopping")

@@ -2,7 +2,8 @@
 
 A sample at row k of an episode has the history H_k = [x_k, u_k, x_{k−1}, u_{k−1}, …] (newest first,
 paper eq. 4) and the target x_{k+1} − x_k.  A sample exists only if rows k−H+1 … k+1 are
-consecutive control periods (stamp step == dt exactly): no window crosses a gap, a reset or an
+consecutive control periods (stamp step within ``step_tolerance``·dt of dt: exact in lockstep bags,
+jittered in a realtime simulator's wall-time bags): no window crosses a gap, a reset or an
 episode boundary (episodes never mix friction levels).  Each episode is cut into segments of
 ``segment_s`` seconds; whole segments go to train or test (seeded), and windows that would cross a
 segment boundary are dropped, so neighbouring, nearly identical samples never straddle the split.
@@ -27,9 +28,11 @@ class DatasetSettings:
     test_fraction: float = 0.3
     segment_s: float = 20.0
     seed: int = 0
+    step_tolerance: float = 0.25    # a stamp step counts as one period within ±this fraction of dt
 
     def __post_init__(self) -> None:
-        if self.history < 1 or not 0.0 < self.test_fraction < 1.0 or self.segment_s <= 0 or self.dt <= 0:
+        if (self.history < 1 or not 0.0 < self.test_fraction < 1.0 or self.segment_s <= 0 or self.dt <= 0
+                or not 0.0 <= self.step_tolerance < 0.5):
             raise ValueError(f"invalid dataset settings {self}")
 
 
@@ -62,7 +65,8 @@ def _windows(ep: Episode, settings: DatasetSettings, seg_id: np.ndarray) -> np.n
     if n < h + 1:
         return np.zeros(0, dtype=np.int64)
     dt_ns = int(round(settings.dt * 1e9))
-    ok_step = np.diff(ep.t_ns) == dt_ns                       # step k -> k+1 is one period
+    tol_ns = int(round(settings.step_tolerance * dt_ns))
+    ok_step = np.abs(np.diff(ep.t_ns) - dt_ns) <= tol_ns      # step k -> k+1 is one period
     finite = np.all(np.isfinite(ep.state), axis=1) & np.all(np.isfinite(ep.action), axis=1)
     rows = []
     for k in range(h - 1, n - 1):

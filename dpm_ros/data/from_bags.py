@@ -27,6 +27,10 @@ GT_SLIP = "/ground_truth/slip_angles"
 GT_STATUS = "/ground_truth/vehicle_status"
 ACTUATORS = "/vehicle/actuators"
 TOPICS = (ODOM, STEERING, V_DES, GT_FRONT, GT_REAR, GT_SLIP, GT_STATUS, ACTUATORS)
+#: interface keys (dpm_ros.interface) of the topics above: a bag folder recorded under other names says
+#: so in its campaign.yaml (``topics: {odom: /sim/odom, ...}``, written by ``dpm-ros collect --external``)
+ROLES = {"odom": ODOM, "steering_cmd": STEERING, "v_des": V_DES, "front_axle_wrench": GT_FRONT,
+         "rear_axle_wrench": GT_REAR, "slip_angles": GT_SLIP, "vehicle_status": GT_STATUS, "actuators": ACTUATORS}
 
 
 def _ns(stamp) -> int:
@@ -38,11 +42,26 @@ def _joint(msg, name: str) -> float:
     return float(msg.position[names.index(name)]) if name in names else float("nan")
 
 
-def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | None = None) -> Episode:
-    """Read one bag directory into an episode (see the module docstring for the alignment)."""
+def topic_names(renamed: dict | None) -> dict[str, str]:
+    """Contract name -> the name in the bag, from a campaign.yaml ``topics`` mapping (interface keys)."""
+    out = {t: t for t in TOPICS}
+    for key, name in (renamed or {}).items():
+        if key in ROLES and isinstance(name, str) and name:
+            out[ROLES[key]] = name if name.startswith("/") else "/" + name
+    return out
+
+
+def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | None = None,
+                     topics: dict | None = None) -> Episode:
+    """Read one bag directory into an episode (see the module docstring for the alignment).
+
+    ``topics``: interface key -> recorded name, for bags recorded under other names than the contract's.
+    """
     from dpm_ros.bag.reader import BagReader
 
     path = Path(path)
+    names = topic_names(topics)
+    role_of = {v: k for k, v in names.items()}
     odom: dict[int, tuple[float, float, float, float, float]] = {}
     steer: dict[int, float] = {}
     vdes: dict[int, float] = {}
@@ -50,33 +69,34 @@ def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | Non
                                                           "mu_min", "steer")}
     with BagReader(path) as bag:
         recorded = bag.topics()
-        present = [t for t in TOPICS if t in recorded]
-        missing = [t for t in (ODOM, STEERING, V_DES) if t not in present]
+        present = [names[t] for t in TOPICS if names[t] in recorded]
+        missing = [names[t] for t in (ODOM, STEERING, V_DES) if names[t] not in present]
         if missing:
             raise ValueError(f"bag {path} lacks {', '.join(missing)} (needed for training)")
         for m in bag.messages(present):
             msg = bag.decode(m)
             ns = _ns(msg.header.stamp)
-            if m.topic == ODOM:
+            topic = role_of[m.topic]
+            if topic == ODOM:
                 p, tw = msg.pose.pose, msg.twist.twist
                 odom.setdefault(ns, (tw.linear.x, tw.linear.y, tw.angular.z, p.position.x, p.position.y))
-            elif m.topic == STEERING:
+            elif topic == STEERING:
                 steer.setdefault(ns, _joint(msg, "steering"))
-            elif m.topic == V_DES:
+            elif topic == V_DES:
                 vdes.setdefault(ns, float(msg.twist.linear.x))
-            elif m.topic == GT_FRONT:
+            elif topic == GT_FRONT:
                 truth["fy_front"].setdefault(ns, float(msg.wrench.force.y))
-            elif m.topic == GT_REAR:
+            elif topic == GT_REAR:
                 truth["fy_rear"].setdefault(ns, float(msg.wrench.force.y))
-            elif m.topic == GT_SLIP:
+            elif topic == GT_SLIP:
                 truth["alpha_front"].setdefault(ns, float(msg.vector.x))
                 truth["alpha_rear"].setdefault(ns, float(msg.vector.y))
-            elif m.topic == GT_STATUS and msg.status:
+            elif topic == GT_STATUS and msg.status:
                 vals = {kv.key: kv.value for kv in msg.status[0].values}
                 mus = [float(vals[k]) for k in ("mu_fl", "mu_fr", "mu_rl", "mu_rr") if k in vals]
                 if mus:
                     truth["mu_min"].setdefault(ns, min(mus))
-            elif m.topic == ACTUATORS:
+            elif topic == ACTUATORS:
                 truth["steer"].setdefault(ns, _joint(msg, "steering"))
     stamps = sorted(ns for ns in odom if ns in steer and ns in vdes)
     if not stamps:
@@ -110,15 +130,17 @@ def episodes_from_folder(folder: str | Path, progress: bool = False) -> list[Epi
     """Every bag below ``folder`` as an episode; metadata from ``campaign.yaml`` where present."""
     folder = Path(folder)
     manifest = {}
+    renamed = None
     if (folder / "campaign.yaml").is_file():
         doc = yaml.safe_load((folder / "campaign.yaml").read_text()) or {}
         manifest = {e["name"]: e for e in doc.get("episodes", []) if isinstance(e, dict) and "name" in e}
+        renamed = doc.get("topics") if isinstance(doc.get("topics"), dict) else None
     dirs: Iterable[Path] = bag_dirs(folder)
     if progress:
         from tqdm import tqdm
 
         dirs = tqdm(list(dirs), desc="read bags", unit="bag")
-    return [episode_from_bag(d, name=d.name, meta=manifest.get(d.name, {})) for d in dirs]
+    return [episode_from_bag(d, name=d.name, meta=manifest.get(d.name, {}), topics=renamed) for d in dirs]
 
 
 def bag_files_hash(folder: str | Path) -> str:

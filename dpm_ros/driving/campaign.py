@@ -133,3 +133,17 @@ def plan_summary(episodes: Sequence[Episode]) -> dict[str, float]:
         out[key] = out.get(key, 0.0) + ep.duration
     out["total"] = sum(ep.ticks for ep in episodes) / TICKS_PER_S
     return out
+
+
+def external_campaign(minutes: float = 20.0, seed: int = 0, maneuvers: Sequence[str] = ("slide", "random"),
+                      max_episode: float = 90.0, v_max: float = V_MAX) -> list[Episode]:
+    """A plan for *your* simulator (``dpm-ros collect --external``): friction is not ours to set.
+
+    Equal shares of ``minutes`` per maneuver, cut like :func:`training_campaign`; ``mu`` is None
+    (whatever your simulator's road is — run the command once per surface you want covered).
+    The default maneuvers need only open flat ground; zigzag / high_speed follow ``six_corner``'s
+    centre line and so need that track in your simulator's ``map`` frame.
+    """
+    plan = training_campaign(minutes, seed, mu_levels=(1.0,), maneuvers=maneuvers, max_episode=max_episode,
+                             v_max=v_max)
+    return [Episode(ep.index, ep.maneuver, ep.track, None, ep.ticks, ep.seed, None, ep.v_max) for ep in plan]

@@ -139,7 +139,9 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
         open_loop.setdefault(m.label, []).append(ol)
         row = {"path": str(m.path), "kind": m.kind, "label": m.label, "config": m.model.config.to_dict(), "seed": m.seed, "best_epoch": m.meta.get("best_epoch"),
                "train_seconds": m.meta.get("seconds"), "test": te, "validation": va}
-        if m.kind == "dpm":
+        # latent forces and stiffness need the simulator's ground truth; a user's bags may have none
+        has_truth = all(k in val.truth for k in ("fy_front", "fy_rear", "mu_min"))
+        if m.kind == "dpm" and has_truth:
             lat = latent(m.model, val)
             row["latent_fy"] = {"front": nrmse_r2(lat["fy_front"], val.truth["fy_front"]),
                                 "rear": nrmse_r2(lat["fy_rear"], val.truth["fy_rear"])}
@@ -147,7 +149,7 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
             for key in ("steering_tau_s", "relaxation_length_m"):
                 if key in m.meta:
                     row[key] = m.meta[key]
-        if m.label == "dpm":
+        if m.label == "dpm" and "latent_fy" in row:
             latent_rows.append(row)
             if len(latent_rows) == 1:
                 _figures_of_first_dpm(m, lat, val, val_eps, out_dir)

@@ -152,7 +152,9 @@ class GraphMonitor(Node):
     """Records ``topics`` (keys of :data:`TOPICS`) into ``self.records[key]`` (also attributes)."""
 
     def __init__(self, topics: Sequence[str] = DEFAULT_TOPICS, *, name: str = "dpm_ros_monitor",
-                 namespace: str = "", qos: Any = None, args: list[str] | None = None) -> None:
+                 namespace: str = "", qos: Any = None, args: list[str] | None = None,
+                 interface: Any = None) -> None:
+        """``interface`` (a :class:`dpm_ros.interface.Interface`): topic names and QoS from the user's contract."""
         unknown = [t for t in topics if t not in TOPICS]
         if unknown:
             raise ValueError(f"unknown monitor topics {unknown}; known: {', '.join(TOPICS)}")
@@ -167,6 +169,9 @@ class GraphMonitor(Node):
         for key in topics:
             topic, msg_type = TOPICS[key]
             q = c.CLOCK_QOS if key == "clock" else (qos or c.STATE_QOS)
+            if interface is not None and key in interface.topics:
+                topic = interface.name(key)
+                q = qos or c.qos_profile(interface.topics[key])
             self.subscriptions_by_key[key] = self.create_subscription(
                 msg_type, topic, self._recorder(key), q)
         self._closed = False

@@ -54,7 +54,10 @@ def format_param_value(value: Any) -> str:
 
 
 def executable_command(executable: str) -> list[str]:
-    """The console script in this interpreter's bin, else ``python -m dpm_ros.nodes.<executable>``."""
+    """The console script in this interpreter's bin, else ``python -m dpm_ros.nodes.<executable>``;
+    a path to a ``.py`` file runs that file with this interpreter (e.g. somebody else's simulator node)."""
+    if executable.endswith(".py") and Path(executable).is_file():
+        return [sys.executable, str(Path(executable).resolve())]
     script = Path(sys.prefix) / "bin" / executable
     if script.is_file() and os.access(script, os.X_OK):
         return [str(script)]
