@@ -1,45 +1,70 @@
 """ros2 launch dpm_ros drive.launch.py [controller:=dpmr|dpm|ffnn] [track:=circle] [mu:=0.5] [mode:=realtime]
-                                       [record:=false] [bag:=runs/drive_bag]
+                                       [record:=false] [bag:=drive_bag]
+                                       [external:=false] [interface:=/abs/path/interface.yaml] [model:=/abs/path.pt]
 
 The closed-loop graph on a full ROS 2 install: vehicle_simulator, pi_controller, dpm_estimator,
 smppi_controller (and bag_recorder with record:=true), with the shipped parameter files — the same
-processes and parameters `dpm-ros up` starts without ros2 launch.
+processes and parameters `dpm-ros up` starts without ros2 launch.  external:=true starts no
+simulator: the stack drives yours over the topics, QoS and frames of `interface` (its `external`
+block says sim or wall time, PI or v_des, timer or odom trigger; see config/interface.yaml).
+Parameters come from dpm_ros.graph.stack, the same code `dpm-ros up` uses.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 
-def generate_launch_description():
+def _graph(context):
+    from dpm_ros.graph import stack
+
     config = os.path.join(get_package_share_directory("dpm_ros"), "config")
-    controller = LaunchConfiguration("controller")
-    track = LaunchConfiguration("track")
-    model = PythonExpression(["'ffnn' if '", controller, "' == 'ffnn' else 'dpm'"])
-    risk = PythonExpression(["'", controller, "' == 'dpmr'"])
+    arg = {k: LaunchConfiguration(k).perform(context) for k in
+           ("controller", "track", "mu", "mode", "record", "bag", "external", "interface", "model")}
+    settings = stack.StackSettings(controller=arg["controller"], track=arg["track"], model=arg["model"],
+                                   interface=arg["interface"], external=arg["external"].lower() == "true",
+                                   record=arg["bag"] if arg["record"].lower() == "true" else "")
+    iface = stack.interface_of(settings)
+    ctrl = stack.controller_node_params(settings, iface)
+    nodes = []
+    if not settings.external:
+        sim = {"mode": arg["mode"], "track": settings.track, "mu": float(arg["mu"]),
+               **stack.common_params(settings, iface)}
+        nodes.append(Node(package="dpm_ros", executable="vehicle_simulator", name="vehicle_simulator",
+                          output="screen", parameters=[os.path.join(config, "vehicle_simulator.yaml"), sim]))
+    if stack.pi_needed(settings, iface):
+        nodes.append(Node(package="dpm_ros", executable="pi_controller", name="pi_controller", output="screen",
+                          parameters=[os.path.join(config, "pi_controller.yaml"),
+                                      stack.pi_node_params(settings, iface)]))
+    if ctrl.get("risk_aware"):
+        nodes.append(Node(package="dpm_ros", executable="dpm_estimator", name="dpm_estimator", output="screen",
+                          parameters=[os.path.join(config, "dpm_estimator.yaml"),
+                                      stack.estimator_node_params(settings, iface)]))
+    nodes.append(Node(package="dpm_ros", executable="smppi_controller", name="smppi_controller", output="screen",
+                      parameters=[os.path.join(config, "smppi_controller.yaml"), ctrl]))
+    if settings.record:
+        rec = {"output": settings.record, "topics": stack.recorded_topics(iface)}
+        if settings.external:
+            rec["use_sim_time"] = iface.external.use_sim_time
+        nodes.append(Node(package="dpm_ros", executable="bag_recorder", name="bag_recorder", output="screen",
+                          parameters=[os.path.join(config, "bag_recorder.yaml"), rec]))
+    return nodes
+
+
+def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument("controller", default_value="dpmr", description="dpmr | dpm | ffnn"),
         DeclareLaunchArgument("track", default_value="circle", description="track name or YAML path"),
-        DeclareLaunchArgument("mu", default_value="0.5", description="road friction of the simulator"),
-        DeclareLaunchArgument("mode", default_value="realtime", description="realtime | lockstep"),
+        DeclareLaunchArgument("mu", default_value="0.5", description="road friction of our simulator"),
+        DeclareLaunchArgument("mode", default_value="realtime", description="realtime | lockstep (our simulator)"),
         DeclareLaunchArgument("record", default_value="false", description="record a bag"),
         DeclareLaunchArgument("bag", default_value="drive_bag", description="bag directory (record:=true)"),
-        Node(package="dpm_ros", executable="vehicle_simulator", name="vehicle_simulator", output="screen",
-             parameters=[os.path.join(config, "vehicle_simulator.yaml"),
-                         {"mode": LaunchConfiguration("mode"), "track": track, "mu": LaunchConfiguration("mu")}]),
-        Node(package="dpm_ros", executable="pi_controller", name="pi_controller", output="screen",
-             parameters=[os.path.join(config, "pi_controller.yaml")]),
-        Node(package="dpm_ros", executable="dpm_estimator", name="dpm_estimator", output="screen",
-             parameters=[os.path.join(config, "dpm_estimator.yaml")]),
-        Node(package="dpm_ros", executable="smppi_controller", name="smppi_controller", output="screen",
-             parameters=[os.path.join(config, "smppi_controller.yaml"),
-                         {"model": model, "risk_aware": risk, "track": track}]),
-        Node(package="dpm_ros", executable="bag_recorder", name="bag_recorder", output="screen",
-             condition=IfCondition(LaunchConfiguration("record")),
-             parameters=[os.path.join(config, "bag_recorder.yaml"), {"output": LaunchConfiguration("bag")}]),
+        DeclareLaunchArgument("external", default_value="false", description="true: drive your simulator, start none"),
+        DeclareLaunchArgument("interface", default_value="", description="topic contract YAML ('' = defaults)"),
+        DeclareLaunchArgument("model", default_value="", description="model file ('' = the shipped one)"),
+        OpaqueFunction(function=_graph),
     ])

@@ -40,3 +40,54 @@ def test_launch_file_references_installed_executables(path):
     assert executables and executables <= _nodes()
     for name in params:
         assert (ROOT / "config" / name).is_file(), name
+
+
+def _load_with_stub_launch(monkeypatch, path):
+    """Import a launch file against minimal stand-ins of launch / launch_ros (not on PyPI)."""
+    import importlib.util
+    import sys
+    import types
+
+    class Config:
+        def __init__(self, key):
+            self.key = key
+
+        def perform(self, context):
+            return context[self.key]
+
+    class Node:
+        def __init__(self, **kw):
+            self.kw = kw
+
+    stubs = {"launch": {"LaunchDescription": list},
+             "launch.actions": {"DeclareLaunchArgument": lambda *a, **k: None, "OpaqueFunction": lambda **k: k},
+             "launch.substitutions": {"LaunchConfiguration": Config},
+             "launch_ros": {}, "launch_ros.actions": {"Node": Node}, "ament_index_python": {},
+             "ament_index_python.packages": {"get_package_share_directory": lambda p: str(ROOT)}}
+    for name, attrs in stubs.items():
+        mod = types.ModuleType(name)
+        mod.__dict__.update(attrs)
+        monkeypatch.setitem(sys.modules, name, mod)
+    spec = importlib.util.spec_from_file_location("launch_under_test", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_drive_launch_external_starts_no_simulator_and_follows_the_interface(monkeypatch, tmp_path):
+    import yaml
+
+    mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
+    base = dict(controller="dpmr", track="circle", mu="0.5", mode="realtime", record="false", bag="b",
+                external="false", interface="", model="")
+    assert [n.kw["executable"] for n in mod._graph(base)] == [
+        "vehicle_simulator", "pi_controller", "dpm_estimator", "smppi_controller"]
+    f = tmp_path / "sim.yaml"
+    f.write_text(yaml.safe_dump({"topics": {"odom": "/sim/odom"},
+                                 "external": {"speed_command": "v_des", "use_sim_time": False}}))
+    nodes = {n.kw["executable"]: n.kw["parameters"][1]
+             for n in mod._graph({**base, "external": "true", "interface": str(f), "record": "true"})}
+    assert set(nodes) == {"dpm_estimator", "smppi_controller", "bag_recorder"}     # no simulator, no PI
+    assert nodes["smppi_controller"]["trigger"] == "timer" and nodes["smppi_controller"]["use_sim_time"] is False
+    assert nodes["smppi_controller"]["interface"] == str(f.resolve())
+    assert "/sim/odom" in nodes["bag_recorder"]["topics"]
