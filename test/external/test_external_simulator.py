@@ -30,11 +30,9 @@ TOY_FRAMES = {"map": "world", "base_link": "toy_base"}
 
 
 def write_interface(folder: Path, *, use_sim_time: bool, trigger: str = "timer") -> Path:
-    vehicle = folder / "toy_car.yaml"
-    vehicle.write_text(yaml.safe_dump({
-        "chassis": {"mass": {"value": 1450.0, "source": "toy simulator"}, "yaw_inertia": 2300.0,
-                    "wheelbase": 2.6, "cg_to_front_axle": 1.1},
-        "steering": {"max_angle": 0.55, "max_rate": 0.8}}))
+    from dpm_ros.paths import config_file
+
+    vehicle = config_file("vehicles/example_car.yaml")      # the shipped example is the toy car
     path = folder / ("toy_interface_sim.yaml" if use_sim_time else "toy_interface_wall.yaml")
     path.write_text(yaml.safe_dump({
         "topics": {"odom": {"name": TOY_TOPICS["odom"], "reliability": "best_effort", "depth": 10},
@@ -68,7 +66,9 @@ def workflow(tmp_path_factory):
                           params=toy_params(time_mode="sim", time_factor=4.0, mu=1.0))
         collect_external(plan, root / "bags", StackSettings(interface=str(iface), external=True), progress=False)
         assert sim.running(), sim.log()[-2000:]
-    vehicle = root / "toy_car.yaml"
+    from dpm_ros.paths import config_file
+
+    vehicle = config_file("vehicles/example_car.yaml")
     assert cli(["train", "--model", "dpm", "--data", str(root / "bags"), "--out", str(root / "dpm.pt"),
                 "--vehicle", str(vehicle), "--epochs", "300", "--cache-dir", ""]) == 0
     assert cli(["evaluate", "--models", str(root / "dpm.pt"), "--test", str(root / "bags"),

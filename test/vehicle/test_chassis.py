@@ -63,3 +63,10 @@ def test_controller_steering_limits_come_from_the_vehicle_file(tmp_path):
     assert mine.steer_limit == 0.61 and mine.steer_rate_limit == 0.9
     fixed = smppi_config(load_controller_settings(overrides={"vehicle": str(f), "steer_limit": 0.3}))
     assert fixed.steer_limit == 0.3 and fixed.steer_rate_limit == 0.9
+
+
+def test_the_example_car_file_loads():
+    from dpm_ros.paths import config_file
+
+    car = load_chassis(config_file("vehicles/example_car.yaml"))
+    assert car.mass == 1450.0 and math.isclose(car.lr, 1.5) and car.max_steer == 0.55
