@@ -3,11 +3,13 @@
 In lockstep the simulator waits for each answer; a realtime simulator (wall time, or its own
 /clock) does not.  :class:`RealtimeLoop` is what the ``smppi_controller`` node runs with
 ``trigger: timer``: each tick takes the newest odometry and starts one plan on a worker thread;
-the plan's command is published as soon as it is ready, if that is before the next tick.  When
-the previous plan is still running at a tick (an **overrun**), or no new odometry came, it
-publishes the previous plan shifted by the ticks since it was made (its open-loop continuation)
-instead, and counts it.  No odometry for ``stale_ticks`` ticks: v_des 0 with the steering held.
-A late plan is never published (that would break the rate), but it becomes the fallback.
+the plan's command is published as soon as it is ready, if that is before the tick's deadline
+(``deadline()``, called by the node a fixed fraction of the period after the tick).  Every tick
+sends exactly one command: when the plan misses the deadline, when the previous plan is still
+running at a tick (an **overrun**), or when no new odometry came, it is the previous plan shifted
+by the ticks since it was made (its open-loop continuation), and it is counted.  No odometry for
+``stale_ticks`` ticks: v_des 0 with the steering held.  A late plan is never published (that
+would break the rate), but it becomes the fallback.
 No ROS import: the node passes in ``plan`` and ``publish``; tests drive ``tick()`` by hand.
 """
 
@@ -29,9 +31,10 @@ log = logging.getLogger("dpm_ros.realtime")
 class LoopStats:
     ticks: int = 0
     plans: int = 0          # plans started
-    on_time: int = 0        # plans whose command went out before the next tick
-    late: int = 0           # plans that finished after the next tick (their command was not sent)
-    overruns: int = 0       # ticks that found the previous plan still running (fallback sent)
+    on_time: int = 0        # plans whose command went out before their deadline
+    late: int = 0           # plans that missed their deadline (their command was not sent)
+    deadline_misses: int = 0   # ticks whose plan was not ready by the deadline (fallback sent)
+    overruns: int = 0       # ticks that found the previous plan still running (fallback sent, no new plan)
     repeats: int = 0        # ticks without new odometry (fallback sent)
     stale: int = 0          # ticks with odometry older than stale_ticks (stop sent)
     errors: int = 0         # plans that raised
@@ -63,6 +66,8 @@ class RealtimeLoop:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="smppi_plan")
         self._future: Future | None = None
         self._tick = 0
+        self._served = True        # the current tick has sent its command
+        self._deadline_stamp = 0
         self._latest: tuple[int, Any, int] | None = None   # (stamp, payload, tick it arrived in)
         self._planned_stamp: int | None = None
         self._fallback: tuple[int, np.ndarray] | None = None   # (tick the plan started, actions)
@@ -90,6 +95,7 @@ class RealtimeLoop:
                 return "idle"
             self._tick += 1
             tick = self._tick
+            self._served = True
             self.stats.ticks += 1
             latest = self._latest
             busy = self._future is not None and not self._future.done()
@@ -110,8 +116,24 @@ class RealtimeLoop:
             return "repeat"
         self._planned_stamp = stamp
         self.stats.plans += 1
+        with self._lock:
+            self._served = False
+            self._deadline_stamp = stamp
         self._future = self._pool.submit(self._run, tick, stamp, payload)
         return "plan"
+
+    def deadline(self) -> bool:
+        """The current tick's deadline: if its plan has not sent a command yet, send the fallback now.
+
+        Returns True when a fallback was sent."""
+        with self._lock:
+            if self._served or self._closed:
+                return False
+            self._served = True
+            tick, stamp = self._tick, self._deadline_stamp
+            self.stats.deadline_misses += 1
+        self._send_fallback(stamp, tick)
+        return True
 
     def _run(self, tick: int, stamp: int, payload: Any) -> None:
         try:
@@ -122,8 +144,9 @@ class RealtimeLoop:
             return
         with self._lock:
             self._fallback = (tick, np.asarray(out.actions, dtype=np.float64).reshape(-1, 2))
-            on_time = tick == self._tick and not self._closed
+            on_time = tick == self._tick and not self._served and not self._closed
             if on_time:
+                self._served = True
                 self.stats.on_time += 1
             else:
                 self.stats.late += 1

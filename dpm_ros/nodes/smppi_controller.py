@@ -34,6 +34,8 @@ from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, 
 
 NODE_NAME = "smppi_controller"
 BUFFER = 64
+#: trigger timer: a plan not ready this fraction of the period after its tick gives way to the fallback
+DEADLINE_FRACTION = 0.8
 
 USAGE = """\
 usage: smppi_controller [--ros-args --params-file config/smppi_controller.yaml -p name:=value ...]
@@ -144,6 +146,9 @@ class SmppiControllerNode(Node):
             self._ready_timer = self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info("compiling the model step (torch.compile) ...")
         else:
+            # one plan before joining: torch's first calls are slow and hold the GIL (seen: 0.7 s with no
+            # tick served); warm_up restores the initial state and seed, so results do not change
+            self.core.warm_up()
             self._start()
 
     def _compile(self) -> None:
@@ -174,12 +179,28 @@ class SmppiControllerNode(Node):
         if p["publish_track"]:
             self.pub_track.publish(track_markers(self.track, io.frame("map")))
         if self.trigger == "timer":
+            import sys
+
             from dpm_ros.mppi.realtime import RealtimeLoop
+
+            # the worker's Python-heavy plan would otherwise hold the GIL for the default 5 ms per
+            # hand-over, many times per executor pass: ticks were seen 0.2 s late with an eager plan
+            sys.setswitchinterval(0.0005)
 
             dt = self.core.smppi.config.dt
             self.loop = RealtimeLoop(self._plan_job, self._publish_job,
                                      stale_ticks=max(1, math.ceil(p["odom_timeout"] / dt - 1e-9)))
-            self._timer = self.create_timer(dt, self._on_tick)
+            # The period is kept on the node's clock (sim time with use_sim_time, else wall time), polled
+            # from a steady 100 Hz timer: rclpy's timers on ROS time were seen here to skip periods
+            # when /clock arrives while the worker thread plans.
+            from rclpy.clock import Clock, ClockType
+
+            self._dt_ns = c.sec_to_ns(dt)
+            self._next_tick: int | None = None
+            self._deadline: int | None = None         # steady-clock ns
+            self._last_tick_wall: int | None = None
+            self._period_wall = self._dt_ns
+            self._timer = self.create_timer(0.01, self._on_poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         mode = "DPM-R (risk-aware v_ref)" if self.risk_aware else f"fixed v_ref {p['v_ref']:g} m/s"
         self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {self.where}; "
                                f"{mode}; trigger {self.trigger}")
@@ -286,8 +307,27 @@ class SmppiControllerNode(Node):
         self.pub_diag.publish(diag)
 
     # ---- trigger timer: the realtime loop ---------------------------------------------------------
-    def _on_tick(self) -> None:
-        self.loop.tick()
+    def _on_poll(self) -> None:
+        """Ticks on the node's clock; the deadline on the steady clock, as a fraction of the period's
+        wall duration (sim time advances in /clock steps, so a deadline inside a period is not visible on it)."""
+        now = self.get_clock().now().nanoseconds
+        wall = time.monotonic_ns()
+        if now <= 0:                                  # sim time: no /clock yet
+            return
+        if self._next_tick is None or now < self._next_tick - self._dt_ns:   # first tick, or time went back
+            self._next_tick = now
+        if now >= self._next_tick:
+            self.loop.tick()
+            if self._last_tick_wall is not None:      # wall duration of one period (sim time may run faster)
+                self._period_wall = min(wall - self._last_tick_wall, self._dt_ns)
+            self._last_tick_wall = wall
+            self._deadline = wall + int(DEADLINE_FRACTION * self._period_wall)
+            self._next_tick += self._dt_ns
+            if now >= self._next_tick:                # fell behind by more than a period: no burst
+                self._next_tick = now + self._dt_ns
+        elif self._deadline is not None and wall >= self._deadline:
+            self._deadline = None
+            self.loop.deadline()
 
     def _plan_job(self, ns: int, state: c.OdomState):
         """Worker thread: the risk estimate to use now, then one plan (see RealtimeLoop)."""
@@ -305,7 +345,8 @@ class SmppiControllerNode(Node):
 
     def _loop_counters(self) -> tuple:
         st = self.loop.stats
-        return (("ticks", st.ticks), ("overruns", st.overruns), ("late_plans", st.late),
+        return (("ticks", st.ticks), ("overruns", st.overruns), ("deadline_misses", st.deadline_misses),
+                ("late_plans", st.late),
                 ("repeated_odometry", st.repeats), ("stale_odometry", st.stale))
 
     def _publish_job(self, ns: int, steer: float, v_des: float, kind: str, out) -> None:
@@ -316,10 +357,11 @@ class SmppiControllerNode(Node):
             return
         if kind == "stop":
             self.get_logger().warning("no fresh odometry: v_des 0, steering held", throttle_duration_sec=5.0)
-        elif self.loop.stats.overruns:
-            self.get_logger().warning(f"plan overran the {self.core.smppi.config.dt:g} s period: sent the previous "
-                                      f"plan shifted ({self.loop.stats.overruns} overruns so far)",
-                                      throttle_duration_sec=5.0)
+        elif self.loop.stats.overruns or self.loop.stats.deadline_misses:
+            st = self.loop.stats
+            self.get_logger().warning(f"plan not ready within the {self.core.smppi.config.dt:g} s period: sent the "
+                                      f"previous plan shifted ({st.deadline_misses} deadline misses, {st.overruns} "
+                                      "overruns so far)", throttle_duration_sec=5.0)
         self._publish_diag(ns, kind, DiagnosticStatus.WARN, (("cycle_ms", 1000 * self.cycle_s),
                                                              *self._loop_counters()))
 

@@ -118,3 +118,26 @@ def test_a_failing_plan_is_counted_and_the_loop_goes_on():
 def test_stale_ticks_must_be_positive():
     with pytest.raises(ValueError):
         RealtimeLoop(plan_after(0.0), Recorder(), stale_ticks=0)
+
+
+def test_a_plan_missing_its_deadline_gives_way_to_the_fallback_and_every_tick_sends_one_command():
+    rec = Recorder()
+    gate = threading.Event()
+    loop = RealtimeLoop(plan_after(0.0, gate), rec)
+    try:
+        gate.set()
+        loop.on_state(0, 0.0)
+        loop.tick()
+        loop.wait_idle(2.0)                           # plan A, sent
+        assert loop.deadline() is False               # already served
+        gate.clear()
+        loop.on_state(100, 1.0)
+        assert loop.tick() == "plan"                  # plan B blocks past its deadline
+        assert loop.deadline() is True                # fallback: plan A shifted one step
+        assert rec.sent[-1] == (100, pytest.approx(1.0), pytest.approx(0.01 + 1), "fallback")
+        assert loop.deadline() is False               # once per tick
+        gate.set()
+        loop.wait_idle(2.0)
+        assert len(rec.sent) == 2 and loop.stats.late == 1 and loop.stats.deadline_misses == 1
+    finally:
+        loop.close()
