@@ -8,10 +8,10 @@ smppi_controller:
     risk_aware: false             # DPM-R: v_ref from ΔCα (estimator/cornering_stiffness); false: fixed v_ref
     v_ref: 11.11                  # fixed reference speed (risk off); v_max of the risk law [m/s]
     risk_v_min: 3.0               # lowest v_ref of the risk law [m/s]
-    risk_w1: 1.5                  # w1 of v_ref = v_max − w1·log(w2·ΔCα + w3) [m/s] (one value for every μ)
+    risk_w1: 1.0                  # w1 of v_ref = v_max − w1·log(w2·ΔCα + w3) [m/s] (one value for every μ)
     risk_w2: 0.001                # w2 of the risk law [rad/N]
     risk_w3: 1.0                  # w3 of the risk law
-    risk_v_ref_rise: 0.5          # DPM-R: v_ref climbs back at most this fast (falls at once) [m/s²]
+    risk_v_ref_rise: 0.2          # DPM-R: v_ref climbs back at most this fast (falls at once) [m/s²]
     track: circle                 # track of the cost map (config/tracks name or YAML path)
     samples: 1024                 # K: sampled sequences per iteration
     horizon: 30                   # T: steps of dt

@@ -28,7 +28,7 @@ class ControlOutput:
 
 class DrivingController:
     def __init__(self, model: torch.nn.Module, costs: CostFunction, config: SMPPIConfig,
-                 risk: RiskSpeedLaw | None, v_ref: float, v_ref_rise: float = 0.5) -> None:
+                 risk: RiskSpeedLaw | None, v_ref: float, v_ref_rise: float = 0.2) -> None:
         """``risk`` None: fixed ``v_ref`` (the paper's FF-NN and DPM); else v_ref from ΔCα (DPM-R).
 
         DPM-R's v_ref falls at once when ΔCα rises but climbs back at most ``v_ref_rise`` [m/s²]:

@@ -12,7 +12,7 @@ class RiskSpeedLaw:
 
     v_max: float = 11.11        # [m/s] 40 km/h
     v_min: float = 3.0          # [m/s]
-    w1: float = 1.5             # [m/s]
+    w1: float = 1.0             # [m/s]
     w2: float = 1e-3            # [rad/N]
     w3: float = 1.0
 

@@ -30,7 +30,7 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "risk_w1": (_R.w1, "w1 of v_ref = v_max − w1·log(w2·ΔCα + w3)", "m/s"),
     "risk_w2": (_R.w2, "w2 of the risk law", "rad/N"),
     "risk_w3": (_R.w3, "w3 of the risk law", ""),
-    "risk_v_ref_rise": (0.5, "DPM-R: v_ref climbs back at most this fast (falls at once)", "m/s²"),
+    "risk_v_ref_rise": (0.2, "DPM-R: v_ref climbs back at most this fast (falls at once)", "m/s²"),
     "track": ("circle", "track of the cost map (config/tracks name or YAML path)", ""),
     "samples": (1024, "K: sampled sequences per iteration", ""),
     "horizon": (_S.horizon, "T: steps of dt", ""),
