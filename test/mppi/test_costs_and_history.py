@@ -72,7 +72,7 @@ def test_dpmr_v_ref_falls_at_once_and_rises_slowly():
             return torch.zeros(h.shape[0], 3, dtype=h.dtype)
 
     ctl = DrivingController(Hold(), CostFunction([SpeedTracking()]), SMPPIConfig(samples=4, horizon=3),
-                            RiskSpeedLaw(v_max=11.0, v_min=3.0), v_ref=11.0, v_ref_rise=0.5)
+                            RiskSpeedLaw(v_max=11.0, v_min=3.0, w1=1.5), v_ref=11.0, v_ref_rise=0.5)
     assert ctl.v_ref(0.0) == pytest.approx(11.0)
     low = ctl.v_ref(1e6)
     assert low == pytest.approx(3.0)
