@@ -37,6 +37,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _plan_options(args: argparse.Namespace) -> dict:
+    """Campaign keyword arguments given on the command line (episode length, maneuvers, v_max)."""
+    kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
+    if args.maneuvers:
+        kw["maneuvers"] = args.maneuvers
+    if args.v_max:
+        kw["v_max"] = args.v_max
+    return kw
+
+
 def run(args: argparse.Namespace) -> int:
     from dpm_ros.driving.campaign import plan_summary, training_campaign, validation_campaign
     from dpm_ros.experiments.collect import collect
@@ -47,13 +57,9 @@ def run(args: argparse.Namespace) -> int:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
         plan = validation_campaign(minutes=args.minutes or 4.0, seed=1 if args.seed is None else args.seed, **kw)
     else:
-        kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
+        kw = _plan_options(args)
         if args.mu_levels:
             kw["mu_levels"] = args.mu_levels
-        if args.maneuvers:
-            kw["maneuvers"] = args.maneuvers
-        if args.v_max:
-            kw["v_max"] = args.v_max
         plan = training_campaign(minutes=args.minutes or 70.0, seed=0 if args.seed is None else args.seed, **kw)
     if args.max_episodes is not None:
         plan = plan[: max(0, args.max_episodes)]
@@ -76,12 +82,8 @@ def run_external(args: argparse.Namespace) -> int:
 
     if args.validation or args.mu_levels:
         raise ValueError("--external: friction is your simulator's; --validation / --mu-levels do not apply")
-    kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
-    if args.maneuvers:
-        kw["maneuvers"] = args.maneuvers
-    if args.v_max:
-        kw["v_max"] = args.v_max
-    plan = external_campaign(minutes=args.minutes or 20.0, seed=0 if args.seed is None else args.seed, **kw)
+    plan = external_campaign(minutes=args.minutes or 20.0, seed=0 if args.seed is None else args.seed,
+                             **_plan_options(args))
     if args.max_episodes is not None:
         plan = plan[: max(0, args.max_episodes)]
     settings = StackSettings(interface=str(args.interface or ""), external=True)

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from dpm_ros.graph.env import environment, session_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
-    from dpm_ros.graph.stack import controller_node_params, interface_of, start_stack
+    from dpm_ros.graph.stack import interface_of, start_stack
     from dpm_ros.paths import config_file
 
     cfg = load_up_config(args.config)
@@ -83,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
         cfg["external"] = True
     settings = settings_from(cfg)
     iface = interface_of(settings)
-    ctrl = controller_node_params(settings, iface)
     duration = float(cfg.get("duration") or 0.0)
     env = session_env()
     where = (f"external simulator ({iface.source}; {iface.external.speed_command}, "
@@ -93,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
           f"logs in {args.log_dir}; Ctrl-C stops")
     with environment(env), GraphMonitor(topics=("steering_cmd", "v_des"), interface=iface) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph:
-        start_stack(graph, settings)
+        procs = start_stack(graph, settings)
         # our simulator starts once the controller is ready (it compiles first): no failsafe braking at t0
         if not probe.wait_for_publishers(timeout=300.0):
             raise RuntimeError(f"the controller did not come up within 300 s; node logs in {args.log_dir}")
@@ -102,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"up: controller ready; waiting for odometry on {iface.topics['odom'].absolute}")
         else:
             # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder)
-            readers = 2 + bool(ctrl["risk_aware"]) + bool(settings.record)
+            readers = 2 + ("dpm_estimator" in procs) + bool(settings.record)
             sim = {"mode": cfg.get("mode", "realtime"), "track": settings.track, "max_duration": duration,
                    "wait_for_subscribers": readers, "wait_for_all_outputs": bool(settings.record)}
             if settings.interface:

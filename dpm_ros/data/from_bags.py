@@ -17,15 +17,16 @@ import numpy as np
 import yaml
 
 from dpm_ros.data.episodes import Episode
+from dpm_ros.interface import DEFAULT_TOPICS
 
-ODOM = "/vehicle/odom"
-STEERING = "/vehicle/steering_cmd"
-V_DES = "/vehicle/v_des"
-GT_FRONT = "/ground_truth/front_axle_wrench"
-GT_REAR = "/ground_truth/rear_axle_wrench"
-GT_SLIP = "/ground_truth/slip_angles"
-GT_STATUS = "/ground_truth/vehicle_status"
-ACTUATORS = "/vehicle/actuators"
+ODOM = DEFAULT_TOPICS["odom"].absolute
+STEERING = DEFAULT_TOPICS["steering_cmd"].absolute
+V_DES = DEFAULT_TOPICS["v_des"].absolute
+GT_FRONT = DEFAULT_TOPICS["front_axle_wrench"].absolute
+GT_REAR = DEFAULT_TOPICS["rear_axle_wrench"].absolute
+GT_SLIP = DEFAULT_TOPICS["slip_angles"].absolute
+GT_STATUS = DEFAULT_TOPICS["vehicle_status"].absolute
+ACTUATORS = DEFAULT_TOPICS["actuators"].absolute
 TOPICS = (ODOM, STEERING, V_DES, GT_FRONT, GT_REAR, GT_SLIP, GT_STATUS, ACTUATORS)
 #: interface keys (dpm_ros.interface) of the topics above: a bag folder recorded under other names says
 #: so in its campaign.yaml (``topics: {odom: /sim/odom, ...}``, written by ``dpm-ros collect --external``)

@@ -67,7 +67,6 @@ class RealtimeLoop:
         self._future: Future | None = None
         self._tick = 0
         self._served = True        # the current tick has sent its command
-        self._deadline_stamp = 0
         self._latest: tuple[int, Any, int] | None = None   # (stamp, payload, tick it arrived in)
         self._planned_stamp: int | None = None
         self._fallback: tuple[int, np.ndarray] | None = None   # (tick the plan started, actions)
@@ -114,11 +113,10 @@ class RealtimeLoop:
             self.stats.repeats += 1
             self._send_fallback(stamp, tick)
             return "repeat"
-        self._planned_stamp = stamp
         self.stats.plans += 1
         with self._lock:
+            self._planned_stamp = stamp
             self._served = False
-            self._deadline_stamp = stamp
         self._future = self._pool.submit(self._run, tick, stamp, payload)
         return "plan"
 
@@ -130,7 +128,7 @@ class RealtimeLoop:
             if self._served or self._closed:
                 return False
             self._served = True
-            tick, stamp = self._tick, self._deadline_stamp
+            tick, stamp = self._tick, self._planned_stamp
             self.stats.deadline_misses += 1
         self._send_fallback(stamp, tick)
         return True

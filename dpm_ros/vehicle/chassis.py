@@ -67,21 +67,9 @@ def _value(entry: Any, name: str, path: str) -> float:
 
 def load_chassis(path: str | Path | None = None) -> Chassis:
     """The chassis and steering numbers of a vehicle YAML ('' / None: the shipped ``config/vehicle.yaml``)."""
-    import yaml
+    from dpm_ros.vehicle.params import read_vehicle_yaml
 
-    if not path:
-        from dpm_ros.paths import config_file
-
-        path = config_file("vehicle.yaml")
-    path = Path(path).expanduser()
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise VehicleConfigError(f"cannot read vehicle config {path}: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise VehicleConfigError(f"vehicle config {path} is not valid YAML: {err}") from None
-    if not isinstance(doc, dict):
-        raise VehicleConfigError(f"vehicle config {path}: expected a mapping of sections")
+    path, doc = read_vehicle_yaml(path)
     flat: dict[str, Any] = {}
     for section in ("chassis", "steering"):
         block = doc.get(section) or {}

@@ -152,17 +152,13 @@ def _validated(values: dict[str, Any], sources: dict[str, str], path: str) -> Ve
     return VehicleParams(values=values, sources=sources, path=path)
 
 
-def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
-    """Read and validate a vehicle YAML (default: the shipped ``config/vehicle.yaml``).
-
-    Raises:
-        VehicleConfigError: unreadable file, missing key, missing source or out-of-range value.
-    """
+def read_vehicle_yaml(path: str | Path | None = None) -> tuple[Path, dict]:
+    """(path, the parsed mapping of sections) of a vehicle YAML ('' / None: the shipped ``config/vehicle.yaml``)."""
     if path is None or str(path) == "":
         from dpm_ros.paths import config_file
 
         path = config_file("vehicle.yaml")
-    path = Path(path)
+    path = Path(path).expanduser()
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
     except OSError as err:
@@ -171,6 +167,16 @@ def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
         raise VehicleConfigError(f"vehicle config {path} is not valid YAML: {err}") from None
     if not isinstance(doc, dict):
         raise VehicleConfigError(f"vehicle config {path}: expected a mapping of sections")
+    return path, doc
+
+
+def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
+    """Read and validate a vehicle YAML (default: the shipped ``config/vehicle.yaml``).
+
+    Raises:
+        VehicleConfigError: unreadable file, missing key, missing source or out-of-range value.
+    """
+    path, doc = read_vehicle_yaml(path)
     values: dict[str, Any] = {}
     sources: dict[str, str] = {}
     for section, entries in doc.items():

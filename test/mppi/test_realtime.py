@@ -31,6 +31,17 @@ def plan_after(delay: float, gate: threading.Event | None = None):
     return plan
 
 
+def loop_after_plan_a(rec: Recorder, gate: threading.Event) -> RealtimeLoop:
+    """A loop whose first plan (A, stamp 0, tick 1) went out; ``gate`` is cleared, so the next plan blocks."""
+    loop = RealtimeLoop(plan_after(0.0, gate), rec)
+    gate.set()
+    loop.on_state(0, 0.0)
+    loop.tick()
+    loop.wait_idle(2.0)
+    gate.clear()
+    return loop
+
+
 def test_fast_plans_publish_their_own_command_once_per_tick():
     rec = Recorder()
     loop = RealtimeLoop(plan_after(0.0), rec)
@@ -49,13 +60,8 @@ def test_fast_plans_publish_their_own_command_once_per_tick():
 def test_overrun_sends_the_previous_plan_shifted_and_the_late_plan_is_not_sent():
     rec = Recorder()
     gate = threading.Event()
-    loop = RealtimeLoop(plan_after(0.0, gate), rec)
+    loop = loop_after_plan_a(rec, gate)
     try:
-        gate.set()
-        loop.on_state(0, 0.0)
-        loop.tick()                                   # plan A from tick 1
-        loop.wait_idle(2.0)
-        gate.clear()
         loop.on_state(100, 1.0)
         assert loop.tick() == "plan"                  # plan B (tick 2) blocks
         loop.on_state(200, 2.0)
@@ -123,14 +129,9 @@ def test_stale_ticks_must_be_positive():
 def test_a_plan_missing_its_deadline_gives_way_to_the_fallback_and_every_tick_sends_one_command():
     rec = Recorder()
     gate = threading.Event()
-    loop = RealtimeLoop(plan_after(0.0, gate), rec)
+    loop = loop_after_plan_a(rec, gate)
     try:
-        gate.set()
-        loop.on_state(0, 0.0)
-        loop.tick()
-        loop.wait_idle(2.0)                           # plan A, sent
-        assert loop.deadline() is False               # already served
-        gate.clear()
+        assert loop.deadline() is False               # plan A already served its tick
         loop.on_state(100, 1.0)
         assert loop.tick() == "plan"                  # plan B blocks past its deadline
         assert loop.deadline() is True                # fallback: plan A shifted one step
