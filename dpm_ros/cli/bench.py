@@ -35,6 +35,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--latency-K", type=int, default=2048,
                    help="also measure state -> command latency over the lockstep graph at this K (0: skip)")
     c.add_argument("--json", type=Path, default=None)
+    c.add_argument("--report", type=Path, default=None,
+                   help="also write a README (Markdown table of the figures, command, git) to this file")
+    c.add_argument("--notes", type=Path, default=None, help="Markdown file appended to --report under 'Notes'")
     c.set_defaults(func=run_controller)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
@@ -50,6 +53,15 @@ def run_controller(args: argparse.Namespace) -> int:
             raise RuntimeError("pytorch_mppi is not installed (pip install pytorch-mppi, or --no-peer)") from None
     res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
                     latency_k=args.latency_K or None)
+    from dpm_ros.provenance import command_line, git_commit
+
+    res["command"], res["git"] = command_line(), git_commit()
+    if args.report:
+        from dpm_ros.mppi.bench_report import write_controller_report
+
+        notes = args.notes.read_text() if args.notes else ""
+        write_controller_report(res, args.report, notes)
+        print(f"bench: wrote {args.report}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(res, indent=1))

@@ -15,8 +15,8 @@ import torch
 from torch import nn
 
 from dpm_ros.models.config import STATE_NAMES, ModelConfig
-from dpm_ros.models.physics import bicycle, delta_c_alpha, pacejka, slip_angles
-from dpm_ros.models.trunk import Normalizer, Trunk
+from dpm_ros.models.physics import bicycle_terms, delta_c_alpha, pacejka, slip_angles
+from dpm_ros.models.trunk import Normalizer, Trunk, columns
 
 COEFFICIENTS = ("Fx", "Bf", "Cf", "Df", "Ef", "Br", "Cr", "Dr", "Er")
 # Physical ranges (guard on) and the centre/scale of the unbounded map (guard off).
@@ -116,7 +116,7 @@ class DeepPacejkaModel(nn.Module):
                 c, s = CENTRE[key]
                 v = c + s * z[:, i]
             cols.append(v)
-        out = torch.stack(cols, dim=-1)
+        out = torch.stack(cols, dim=0).t()     # batch innermost, like z (see Trunk.forward_columns)
         scale = torch.ones(len(COEFFICIENTS), dtype=out.dtype, device=out.device)
         scale[0] = self.config.vehicle.mass * self.config.vehicle.gravity
         return out * scale
@@ -152,13 +152,13 @@ class DeepPacejkaModel(nn.Module):
             fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
             if latent is None:
                 latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
-            xdot = bicycle(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
-            vx, vy, r = vx + h * xdot[:, 0], vy + h * xdot[:, 1], r + h * xdot[:, 2]
+            dvx, dvy, dyaw = bicycle_terms(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
+            vx, vy, r = vx + h * dvx, vy + h * dvy, r + h * dyaw
         slip_next = None
         if cfg.relaxation:
             k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
             slip_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
-        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=-1), latent, slip_next
+        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=0).t(), latent, slip_next
 
     def latent(self, history: torch.Tensor) -> Latent:
         """The latent read-out at x_t only (no bicycle integration): what the estimator needs."""
@@ -180,7 +180,7 @@ class DeepPacejkaModel(nn.Module):
         ``carry`` None (the first step) filters the slip from the history like :meth:`forward`; later
         steps take the slip the previous step ended with instead of re-filtering predicted states.
         """
-        z = self.trunk(self.input_norm(history.reshape(history.shape[0], -1)))
+        z = self.trunk.forward_columns(self.input_norm.forward_columns(columns(history))).t()
         res, _, slip_next = self._physics(history, self.coefficients(z), carry)
         return res, slip_next
 

@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from dpm_ros.models.config import STATE_NAMES, ModelConfig
-from dpm_ros.models.trunk import Normalizer, Trunk
+from dpm_ros.models.trunk import Normalizer, Trunk, columns
 
 
 class FeedForwardModel(nn.Module):
@@ -30,3 +30,9 @@ class FeedForwardModel(nn.Module):
     def forward(self, history: torch.Tensor) -> torch.Tensor:
         z = self.trunk(self.input_norm(history.reshape(history.shape[0], -1)))
         return z * self.target_std
+
+    def rollout_step(self, history: torch.Tensor, carry=None):
+        """``forward`` in the rollout layout (see :func:`columns`); carries nothing."""
+        z = self.trunk.forward_columns(self.input_norm.forward_columns(columns(history)))
+        return (z * self.target_std[:, None]).t(), None
+

@@ -32,12 +32,19 @@ def bicycle(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, delta: torch.Te
             fy_f: torch.Tensor, fy_r: torch.Tensor, mass: float, yaw_inertia: float, lf: float,
             lr: float) -> torch.Tensor:
     """Paper eq. (8): ẋ = (v̇x, v̇y, ṙ) of the dynamic bicycle model, stacked on the last axis."""
+    return torch.stack(bicycle_terms(vx, vy, r, delta, fx, fy_f, fy_r, mass, yaw_inertia, lf, lr), dim=-1)
+
+
+def bicycle_terms(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, delta: torch.Tensor, fx: torch.Tensor,
+                  fy_f: torch.Tensor, fy_r: torch.Tensor, mass: float, yaw_inertia: float, lf: float,
+                  lr: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """:func:`bicycle` as three separate tensors (v̇x, v̇y, ṙ): no stacked copy inside rollouts."""
     cos_d = torch.cos(delta)
     sin_d = torch.sin(delta)
     dvx = (fx - fy_f * sin_d + mass * vy * r) / mass
     dvy = (fy_r + fy_f * cos_d - mass * vx * r) / mass
     dr = (fy_f * cos_d * lf - fy_r * lr) / yaw_inertia
-    return torch.stack((dvx, dvy, dr), dim=-1)
+    return dvx, dvy, dr
 
 
 def delta_c_alpha(c_alpha: torch.Tensor, threshold: float) -> torch.Tensor:

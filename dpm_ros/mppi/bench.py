@@ -45,56 +45,113 @@ def _time(fn, iters: int) -> float:
     return 1000.0 * statistics.median(out)
 
 
-def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool) -> float:
+def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool, model=None) -> float:
     from dpm_ros.mppi.settings import build_controller
 
     v = {**settings, "samples": k, "horizon": t, "compile": compile_}
-    ctl = build_controller(v, track)
-    h = torch.zeros(4, 5, dtype=torch.float64)
-    h[:, 0] = h[:, 4] = 7.0
-    pose = torch.tensor([20.0, 0.0, 1.5708], dtype=torch.float64)
+    ctl = build_controller(v, track, model=model)
+    h, pose = bench_history(), bench_pose()
     return _time(lambda: ctl.smppi.plan(h, pose, 8.0), iters)
 
 
-def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int) -> float:
-    from pytorch_mppi import SMPPI
+def peer_dynamics(model, dt: float = 0.1):
+    """pytorch_mppi's ``dynamics(state, action)`` doing our rollout's work for one step.
 
-    from dpm_ros.mppi.settings import build_costs
-
-    costs = build_costs(settings, track)
-    model = model.float().eval()
-    dt = 0.1
-    ctx = CostContext(v_ref=8.0)
+    state = the 20 history values (newest first), the pose (px, py, θ) and the DPM's two carried
+    transient slip angles; the model's ``rollout_step`` runs on the history with that carry.
+    """
+    carries = bool(getattr(model.config, "relaxation", False))
 
     def dynamics(state, action):
         hist = state[:, :20].reshape(-1, 4, 5).clone()
         hist[:, 0, 3:] = action
-        x_next = hist[:, 0, :3] + model(hist)
+        res, carry = model.rollout_step(hist, (state[:, 23], state[:, 24]) if carries else None)
+        x_next = hist[:, 0, :3] + res
         px, py, yaw = state[:, 20], state[:, 21], state[:, 22]
         vx, vy, r = x_next[:, 0], x_next[:, 1], x_next[:, 2]
         yaw_n = yaw + r * dt
         px_n = px + (vx * torch.cos(yaw_n) - vy * torch.sin(yaw_n)) * dt
         py_n = py + (vx * torch.sin(yaw_n) + vy * torch.cos(yaw_n)) * dt
+        slip = torch.stack(carry, 1) if carries else state[:, 23:25]
         newest = torch.cat([x_next, action], dim=1)[:, None]
         hist = torch.cat([newest, hist[:, :3]], dim=1)
-        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1)], 1)
+        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1), slip], 1)
+
+    return dynamics
+
+
+def peer_state(model, history: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+    """The 25-value state of :func:`peer_dynamics` for ``history`` (4, 5) and ``pose``."""
+    s0 = torch.zeros(25)
+    s0[:20] = history.reshape(-1).float()
+    s0[20:23] = pose.float()
+    if getattr(model.config, "relaxation", False):
+        with torch.no_grad():
+            a_f, a_r = model._transient_slip_at_t(s0[None, :20].reshape(1, 4, 5))
+        s0[23], s0[24] = float(a_f), float(a_r)
+    return s0
+
+
+def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int, compile_: bool) -> float:
+    """ms per ``pytorch_mppi.SMPPI.command()`` on the same problem as :func:`bench_ours`.
+
+    Its dynamics (:func:`peer_dynamics`) does the same work per step as our rollout; with
+    ``compile_`` it is compiled like our model step, so the figures compare the SMPPI
+    implementations, not eager against compiled torch.
+    """
+    from pytorch_mppi import SMPPI
+
+    from dpm_ros.mppi.controller import COMPILE_OPTIONS
+    from dpm_ros.mppi.settings import build_costs, steering_limits
+
+    costs = build_costs(settings, track)
+    steer_limit, steer_rate = steering_limits(settings)
+    model = model.float().eval()
+    ctx = CostContext(v_ref=8.0)
 
     def running_cost(state, action):
         traj = Trajectories(state[:, 20:21], state[:, 21:22], state[:, 22:23], state[:, 0:1], state[:, 1:2], state[:, 2:3])
         return costs(traj, ctx)
 
-    s0 = torch.zeros(23)
-    s0[0:20:5] = 7.0
-    s0[4:20:5] = 7.0
-    s0[20], s0[22] = 20.0, 1.5708
+    s0 = peer_state(model, bench_history(), bench_pose())
+    dynamics = peer_dynamics(model)
+    step = torch.compile(dynamics, dynamic=False, options=COMPILE_OPTIONS) if compile_ else dynamics
     noise = torch.diag(torch.tensor([settings["noise_steer_rate"], settings["noise_accel"]]) ** 2)
-    ctl = SMPPI(dynamics, running_cost, 23, noise, num_samples=k, horizon=t, lambda_=float(settings["temperature"]),
-                u_min=torch.tensor([-settings["steer_rate_limit"], -settings["accel_limit"]]),
-                u_max=torch.tensor([settings["steer_rate_limit"], settings["accel_limit"]]),
-                action_min=torch.tensor([-settings["steer_limit"], 0.0]),
-                action_max=torch.tensor([settings["steer_limit"], settings["speed_max"]]),
-                w_action_seq_cost=1.0, delta_t=dt)
-    return _time(lambda: ctl.command(s0), iters)
+    ctl = SMPPI(step, running_cost, 25, noise, num_samples=k, horizon=t, lambda_=float(settings["temperature"]),
+                u_min=torch.tensor([-steer_rate, -settings["accel_limit"]]),
+                u_max=torch.tensor([steer_rate, settings["accel_limit"]]),
+                action_min=torch.tensor([-steer_limit, 0.0]),
+                action_max=torch.tensor([steer_limit, settings["speed_max"]]),
+                w_action_seq_cost=1.0, delta_t=0.1)
+    with torch.no_grad():
+        return _time(lambda: ctl.command(s0), iters)
+
+
+def bench_history() -> torch.Tensor:
+    """The benchmark's state: 7 m/s straight ahead, v_des 7 m/s, on the circle at (20, 0) heading +y."""
+    h = torch.zeros(4, 5, dtype=torch.float64)
+    h[:, 0] = h[:, 4] = 7.0
+    return h
+
+
+def bench_pose() -> torch.Tensor:
+    return torch.tensor([20.0, 0.0, 1.5708], dtype=torch.float64)
+
+
+def paper_physics(model):
+    """The same trunk and weights with the paper's physics layers: one Euler step, kinematic slip, δ_t.
+
+    Only for timing: it shows what the SMPPI loop costs with the DPM the paper describes, next to the
+    shipped DPM whose physics (4 sub-steps, transient slip, steering lag) is ≈ 5× the elementwise work.
+    """
+    import dataclasses
+
+    from dpm_ros.models.dpm import DeepPacejkaModel
+
+    cfg = dataclasses.replace(model.config, substeps=1, relaxation=False, steering="command")
+    variant = DeepPacejkaModel(cfg)
+    variant.load_state_dict(model.state_dict(), strict=False)      # log_tau / log_sigma are unused
+    return variant.eval()
 
 
 def bench_estimator(iters: int = 200) -> float:
@@ -111,7 +168,7 @@ def bench_estimator(iters: int = 200) -> float:
     return _time(lambda: est.update(400_000_000, state), iters)
 
 
-def bench_latency(k: int, seconds: float = 20.0, risk: bool = True) -> dict:
+def bench_latency(k: int, seconds: float = 20.0, risk: bool = True, threads: int = 1) -> dict:
     """State → command latency over DDS [ms]: odometry received → steering received, in one monitor.
 
     The lockstep graph (simulator, PI, estimator, controller) with the shipped DPM at K samples;
@@ -121,11 +178,11 @@ def bench_latency(k: int, seconds: float = 20.0, risk: bool = True) -> dict:
 
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
 
-    ctrl = {"model": "dpm", "risk_aware": risk, "samples": k}
+    ctrl = {"model": "dpm", "risk_aware": risk, "samples": k, "threads": threads}
     res = run_graph_closed_loop(GraphLoopConfig(track="circle", mu=0.5, laps=100, max_time=seconds, controller=ctrl,
                                                 estimator={} if risk else None))
     lat = 1000.0 * np.asarray(res.extra["state_to_command_s"])[5:]          # skip the first steps
-    return {"K": k, "risk_aware": risk, "steps": int(lat.size), "p50_ms": float(np.percentile(lat, 50)),
+    return {"K": k, "risk_aware": risk, "controller_threads": threads, "steps": int(lat.size), "p50_ms": float(np.percentile(lat, 50)),
             "p99_ms": float(np.percentile(lat, 99)), "max_ms": float(lat.max())}
 
 
@@ -145,23 +202,31 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
     rows = []
     for k in ks:
         ours = bench_ours(settings, track, k, t, iters, compile_)
-        theirs = bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, iters) if peer else None
+        paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(load_default_model("dpm")[0]))
+        theirs = theirs_eager = None
+        if peer:
+            theirs = bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, iters, compile_)
+            theirs_eager = (bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, max(2, iters // 3), False)
+                            if compile_ else theirs)
         bound = mlp_flops(model, k, t) / (rate * 1e9) * 1000.0
         row = {"K": k, "T": t, "device": "cpu", "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
-               "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None, "flop_bound_ms": bound,
-               "percent_of_flop_bound": 100.0 * bound / ours}
+               "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None,
+               "ms_pytorch_mppi_eager": theirs_eager, "ms_dpm_ros_paper_physics": paper,
+               "flop_bound_ms": bound, "percent_of_flop_bound": 100.0 * bound / ours}
         rows.append(row)
         if progress:
-            print(f"K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×)" if theirs else "")
-                  + f"   FLOP bound {bound:5.1f} ms ({100 * bound / ours:.0f} %)", flush=True)
+            print(f"K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×; "
+                                                              f"eager model {theirs_eager:.0f} ms)" if theirs else "")
+                  + f"   FLOP bound {bound:5.1f} ms ({100 * bound / ours:.0f} %)   paper-physics DPM {paper:6.1f} ms",
+                  flush=True)
     est_ms = bench_estimator()
     if progress:
         print(f"estimator step: {est_ms:.2f} ms", flush=True)
     latency = None
     if latency_k:
-        latency = bench_latency(latency_k)
+        latency = bench_latency(latency_k, threads=threads)
         if progress:
-            print(f"state -> command over DDS (lockstep graph, DPM-R, K={latency_k}): p50 {latency['p50_ms']:.1f} ms, "
+            print(f"state -> command over DDS (lockstep graph, DPM-R, K={latency_k}, controller threads {threads}): p50 {latency['p50_ms']:.1f} ms, "
                   f"p99 {latency['p99_ms']:.1f} ms", flush=True)
     return {"rows": rows, "estimator_ms": est_ms, "latency": latency, "machine": {"processor": platform.processor() or platform.machine(),
                                        "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate}}

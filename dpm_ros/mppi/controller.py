@@ -18,6 +18,12 @@ from dpm_ros.mppi.risk import RiskSpeedLaw
 from dpm_ros.mppi.smppi import SMPPI, PlanResult
 
 
+# Inductor's pattern matcher folds each layer's bias add back into addmm, whose broadcast bias costs
+# a full (K, width) copy per layer on CPU; without it the bias rides in the fused elementwise
+# kernels (≈10 % of a K = 2048 rollout step, measured with ``dpm-ros bench controller``).
+COMPILE_OPTIONS = {"pattern_matcher": False}
+
+
 @dataclass
 class ControlOutput:
     steer: float
@@ -54,11 +60,14 @@ class DrivingController:
 
         eager_step = getattr(self.model, "rollout_step", None)
         eager_model = self.smppi.model
+        # one compiled graph per (K, T, first/later step): several controllers in one process (the
+        # benchmark, the experiments' jobs) would pass dynamo's default of 8 and fall back to eager
+        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
         try:
             if eager_step is not None:
-                self.model.rollout_step = torch.compile(eager_step, dynamic=False)
+                self.model.rollout_step = torch.compile(eager_step, dynamic=False, options=COMPILE_OPTIONS)
             else:
-                self.smppi.model = torch.compile(self.model, dynamic=False)
+                self.smppi.model = torch.compile(self.model, dynamic=False, options=COMPILE_OPTIONS)
             self.warm_up()
             return True
         except Exception as err:  # noqa: BLE001 - any compiler failure: fall back to eager

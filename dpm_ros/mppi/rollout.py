@@ -1,8 +1,8 @@
 """Batched open-loop rollouts of a learned model for SMPPI, with the kinematic states integrated.
 
 The model maps a history window (N, H, 5), newest first, each step (vx, vy, r, δ, v_des), to the
-residual x_{t+1} − x_t.  Histories live in one preallocated buffer in *reverse* time order, so each
-step's window is a slice (a view) and nothing is concatenated inside the loop.  Pose (px, py, θ) is
+residual x_{t+1} − x_t.  Histories live in one preallocated buffer in *reverse* time order with the
+batch innermost, so each step's window is a slice (a view) and nothing is concatenated inside the loop.  Pose (px, py, θ) is
 integrated from the predicted (vx, vy, r) with the trapezoidal rule in the world frame.
 """
 
@@ -39,23 +39,24 @@ def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions:
     """
     k, t_len, _ = actions.shape
     h = history.shape[0]
-    buf = torch.empty((k, t_len + h, 5), dtype=actions.dtype, device=actions.device)
-    buf[:, t_len:] = history.to(actions)                       # index t_len is x_t, larger = older
-    vx = torch.empty((k, t_len + 1), dtype=actions.dtype, device=actions.device)
-    vy, r = torch.empty_like(vx), torch.empty_like(vx)
-    vx[:, 0], vy[:, 0], r[:, 0] = buf[:, t_len, 0], buf[:, t_len, 1], buf[:, t_len, 2]
+    # (T + H, 5, K): index t_len is x_t, larger = older, smaller = predicted; the batch is innermost,
+    # so each step's window buf[now:now + H] seen as (K, H, 5) is a view whose per-sample
+    # features are contiguous rows (what makes the model's elementwise physics vectorize).
+    buf = torch.empty((t_len + h, 5, k), dtype=actions.dtype, device=actions.device)
+    buf[t_len:] = history.to(actions)[:, :, None]
+    buf[1:t_len + 1, 3:5] = actions.flip(1).permute(1, 2, 0)    # action i answers the state at t_len − i
     step = getattr(model, "rollout_step", None)
     carry = None
     for i in range(t_len):
         now = t_len - i
-        buf[:, now, 3:5] = actions[:, i]
+        window = buf[now:now + h].permute(2, 0, 1)
         if step is not None:
-            res, carry = step(buf[:, now:now + h], carry)
+            res, carry = step(window, carry)
         else:
-            res = model(buf[:, now:now + h])
-        nxt = buf[:, now, :3] + res
-        buf[:, now - 1, :3] = nxt
-        vx[:, i + 1], vy[:, i + 1], r[:, i + 1] = nxt[:, 0], nxt[:, 1], nxt[:, 2]
+            res = model(window)
+        torch.add(buf[now, :3], res.t(), out=buf[now - 1, :3])
+    states = buf[:t_len + 1, :3].flip(0).permute(1, 2, 0)         # (3, K, T + 1), x_t first
+    vx, vy, r = states[0], states[1], states[2]
     pose = pose.to(actions)
     yaw = pose[2] + torch.cumsum(0.5 * (r[:, 1:] + r[:, :-1]) * dt, dim=1)
     yaw_prev = torch.cat([torch.full((k, 1), float(pose[2]), dtype=yaw.dtype, device=yaw.device), yaw[:, :-1]], 1)

@@ -14,8 +14,10 @@ step for the next iteration (warm start).
 
 from __future__ import annotations
 
+import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import torch
 
@@ -28,17 +30,30 @@ from dpm_ros.mppi.rollout import Dynamics, Trajectories, rollout
 class PlanResult:
     action: tuple[float, float]        # (δ [rad], v_des [m/s]) to apply now
     actions: torch.Tensor              # (T, 2) the optimal sequence (after the update)
-    trajectory: torch.Tensor           # (T, 6) its predicted px, py, yaw, vx, vy, r
     min_cost: float
     mean_cost: float
     effective_samples: float           # 1 / Σ w²
-    seconds: float
+    seconds: float                     # the iteration, without the trajectory of the optimal sequence
     rollouts: torch.Tensor | None = None   # (n, T, 2) px, py of a subsample, if asked
+    predict: Callable[[], torch.Tensor] | None = field(default=None, repr=False)
+    _trajectory: torch.Tensor | None = field(default=None, repr=False)
+
+    @property
+    def trajectory(self) -> torch.Tensor:
+        """(T, 6) predicted px, py, yaw, vx, vy, r of the optimal sequence.
+
+        Rolled out on first use, not inside :meth:`SMPPI.plan`: it only feeds the published path,
+        so a node sends the command first and pays for this one-sample rollout afterwards.
+        """
+        if self._trajectory is None:
+            self._trajectory = self.predict()
+        return self._trajectory
 
 
 class SMPPI:
     def __init__(self, model: Dynamics, costs: CostFunction, config: SMPPIConfig | None = None) -> None:
         self.model = model
+        self._model_lock = threading.Lock()       # plan() and a plan's late trajectory share the model
         self.reconfigure(costs, config or SMPPIConfig())
 
     def reconfigure(self, costs: CostFunction, config: SMPPIConfig) -> None:
@@ -83,7 +98,8 @@ class SMPPI:
         v = torch.maximum(torch.minimum(self.V + eps, self.rate_max), -self.rate_max)
         eps = v - self.V
         u = self.integrate(v)
-        traj = rollout(self.model, history, pose, u, cfg.dt)
+        with self._model_lock:
+            traj = rollout(self.model, history, pose, u, cfg.dt)
         ctx = CostContext(v_ref=float(v_ref))
         cost = self.costs(traj, ctx) + (self.smooth * v ** 2).sum(dim=(1, 2))
         if cfg.control_cost > 0:
@@ -94,10 +110,9 @@ class SMPPI:
         w = w / w.sum()
         self.V = self.V + (w[:, None, None] * eps).sum(dim=0)
         actions = self.integrate(self.V)
-        best = rollout(self.model, history, pose, actions[None], cfg.dt)
         action = (float(actions[0, 0]), float(actions[0, 1]))
         finite = torch.isfinite(cost)
-        result = PlanResult(action=action, actions=actions.clone(), trajectory=best.stacked()[0],
+        result = PlanResult(action=action, actions=actions.clone(), predict=self._predictor(history, pose, actions.clone()),
                             min_cost=float(s_min), mean_cost=float(cost[finite].mean()) if finite.any() else float("inf"),
                             effective_samples=float(1.0 / (w ** 2).sum()), seconds=0.0)
         if n_rollouts > 0:
@@ -108,3 +123,9 @@ class SMPPI:
         self.V = torch.cat([self.V[1:], self.V[-1:]], dim=0)
         result.seconds = time.perf_counter() - t0
         return result
+
+    def _predictor(self, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor) -> Callable[[], torch.Tensor]:
+        def predict() -> torch.Tensor:
+            with self._model_lock, torch.no_grad():
+                return rollout(self.model, history, pose, actions[None], self.config.dt).stacked()[0]
+        return predict
