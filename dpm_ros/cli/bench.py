@@ -38,12 +38,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--report", type=Path, default=None,
                    help="also write a README (Markdown table of the figures, command, git) to this file")
     c.add_argument("--notes", type=Path, default=None, help="Markdown file appended to --report under 'Notes'")
+    c.add_argument("--report-only", action="store_true",
+                   help="rebuild --report from the figures in --json (no measuring), e.g. after editing --notes")
     c.set_defaults(func=run_controller)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
 
 def run_controller(args: argparse.Namespace) -> int:
     from dpm_ros.mppi.bench import run_bench
+    from dpm_ros.mppi.bench_report import write_controller_report
+
+    notes = args.notes.read_text() if args.notes else ""
+    if args.report_only:
+        if not (args.json and args.report):
+            raise ValueError("--report-only needs --json (the figures) and --report (the README to write)")
+        write_controller_report(json.loads(args.json.read_text()), args.report, notes)
+        print(f"bench: wrote {args.report} from {args.json}")
+        return 0
 
     peer = not args.no_peer
     if peer:
@@ -57,9 +68,6 @@ def run_controller(args: argparse.Namespace) -> int:
 
     res["command"], res["git"] = command_line(), git_commit()
     if args.report:
-        from dpm_ros.mppi.bench_report import write_controller_report
-
-        notes = args.notes.read_text() if args.notes else ""
         write_controller_report(res, args.report, notes)
         print(f"bench: wrote {args.report}")
     if args.json:
