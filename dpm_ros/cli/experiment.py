@@ -29,6 +29,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--controllers", type=_ctrls, default=None, help="default: ffnn,dpm,dpmr (racetrack: dpm,dpmr)")
     p.add_argument("--mu", type=_floats, default=None, help="circle friction levels (default 0.65,0.6,0.55,0.5,0.45,0.4)")
     p.add_argument("--laps", type=int, default=10)
+    p.add_argument("--track", default="racetrack_790",
+                   help="racetrack: the track (config/tracks name or YAML path), e.g. racetrack_790_tight")
     p.add_argument("--in-process", action="store_true", help="run in this process instead of over the ROS graph")
     p.add_argument("--out", type=Path, default=None, help="default: results/<name>")
     p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes'")
@@ -70,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
         runs = [Run(c, "circle", mu, args.laps) for mu in (args.mu or [0.65, 0.6, 0.55, 0.5, 0.45, 0.4]) for c in ctrls]
     else:
         ctrls = args.controllers or ["dpm", "dpmr"]
-        runs = [Run(c, "racetrack_790", None, args.laps) for c in ctrls]
+        if args.track != "racetrack_790":
+            load_track(args.track)                               # a bad name fails now, not in a worker
+        runs = [Run(c, args.track, None, args.laps) for c in ctrls]
     prov = {"command": command_line(args.argv), "git": git_commit(),
             "mode": "in-process" if args.in_process else "ROS graph, lockstep",
             **({"track": "racetrack"} if args.name == "racetrack" else {})}
@@ -120,12 +124,12 @@ def run(args: argparse.Namespace) -> int:
             figs.append("speed_and_risk.png")
         title = "Circular track (paper Table I, Fig. 9)"
     else:
-        track = load_track("racetrack_790")
+        track = load_track(runs[0].track if runs else args.track)
         if rep.plot_trajectories(out, rows, track, None, out / "trajectories.png"):
             figs.append("trajectories.png")
         if rep.plot_speed_traces(out, rows, None, out / "speed_and_risk.png"):
             figs.append("speed_and_risk.png")
-        title = "Race track, 790 m, μ 1.0 / 0.4 (paper Figs. 10-11)"
+        title = f"Race track {track.name}, {track.length:.0f} m, μ 1.0 / 0.4 (paper Figs. 10-11)"
     doc = {"runs": rows, **prov}
     rep.write_readme(out, doc, title, figs, notes)
     print(f"experiment: wrote {out / 'results.json'} and {out / 'README.md'}")

@@ -75,7 +75,19 @@ def summary_row(run: Run, res, track) -> dict:
            "laps_total": run.laps, "left_track": res.left_track, "rmse": res.rmse, "mean_speed": res.mean_speed,
            "mean_speed_ratio": res.mean_speed / ref, "friction_limit_speed": limit, "steps": len(res.log),
            "seconds_per_step": res.seconds_per_step}
+    if track.kind != "circle":
+        row["top_speed_high_mu"] = top_speed_on(res.log, mu_min=0.99)
+        row["top_speed_high_mu_ratio"] = row["top_speed_high_mu"] / V_MAX
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def top_speed_on(log, mu_min: float) -> float:
+    """Highest vx [m/s] while every wheel was on road with μ ≥ ``mu_min`` (the race track's dry straights)."""
+    if len(log) == 0:
+        return float("nan")
+    vx, mu = log.column("vx"), log.column("mu_min")
+    dry = mu >= mu_min
+    return float(vx[dry].max()) if dry.any() else float("nan")
 
 
 def save_run(out_dir: Path, run: Run, res) -> Path:

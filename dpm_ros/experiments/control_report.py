@@ -28,6 +28,11 @@ def table(rows: list[dict]) -> list[str]:
             cells += [f"{r['rmse']:.3f}", f"{r['laps_completed']}/{r['laps_total']}" + (" (left)" if r["left_track"] else ""),
                       f"{r['mean_speed']:.2f} ({100 * r['mean_speed_ratio']:.0f} %)"]
         lines.append(f"| {'track' if mu is None else format(mu, 'g')} | " + " | ".join(cells) + " |")
+    tops = [r for r in rows if r.get("top_speed_high_mu") is not None]
+    if tops:
+        lines += ["", "Top speed on the μ = 1.0 road (share of v_max = 40 km/h): " + ", ".join(
+            f"{NAMES[r['controller']]} {r['top_speed_high_mu']:.2f} m/s ({100 * r['top_speed_high_mu_ratio']:.0f} %)"
+            for r in tops) + "."]
     return lines
 
 

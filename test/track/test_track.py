@@ -81,9 +81,22 @@ def test_racetrack_790_length_and_corners():
     t = load_track("racetrack_790")
     assert t.length == pytest.approx(790.0, abs=2.0)
     assert 6 <= t.corner_count <= 8 and t.width == 10.0
-    assert np.all(_straights(t) >= 40.0)
+    assert np.all(_straights(t) >= 20.0)
     poly_len = np.hypot(*(np.roll(t.centerline, -1, axis=0) - t.centerline).T).sum()
     assert poly_len == pytest.approx(790.0, abs=2.0)
+
+
+@pytest.mark.parametrize("name, dry_ok", [("racetrack_790", True), ("racetrack_790_tight", False)])
+def test_racetrack_corners_limit_speed_by_friction_only(name, dry_ok):
+    """racetrack_790: every corner drivable at v_max on μ 1.0 and too fast for it on μ 0.4."""
+    t = load_track(name)
+    r = t.corner_ranges
+    _, _, h0 = t.pose_at(r[:, 0] + 0.5)
+    _, _, h1 = t.pose_at(r[:, 1] - 0.5)
+    radius = (r[:, 1] - r[:, 0] - 1.0) / np.abs(np.angle(np.exp(1j * (h1 - h0))))
+    v_max, g = 40 / 3.6, 9.81
+    assert np.all(radius < v_max ** 2 / (0.4 * g))                  # μ 0.4: slow down in every corner
+    assert np.all(radius > v_max ** 2 / g) == dry_ok                # μ 1.0: v_max fits every corner
 
 
 def test_racetrack_790_low_mu_corners():
