@@ -82,7 +82,9 @@ class DrivingController:
         """One plan on a dummy state (compiles, allocates), then back to the initial state and seed."""
         h = torch.zeros((self.history.length, 5), dtype=torch.float64)
         h[:, 0] = h[:, 4] = 5.0
-        self.smppi.plan(h, torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64), 5.0)
+        # .trajectory too: the one-sample rollout of the published path has its own compiled shapes,
+        # which would otherwise compile (seconds) inside the first control periods
+        self.smppi.plan(h, torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64), 5.0).trajectory
         self.smppi.reset()
         self.smppi.gen.manual_seed(self.smppi.config.seed)
 
