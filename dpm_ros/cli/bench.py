@@ -30,6 +30,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--T", type=int, default=30)
     c.add_argument("--iters", type=int, default=10, help="timed iterations per K (median reported)")
     c.add_argument("--threads", type=int, default=2)
+    c.add_argument("--device", type=lambda t: [d.strip() for d in t.split(",") if d.strip()], default=None,
+                   help="devices to measure, e.g. cpu,cuda (default: cpu, and cuda when torch sees one)")
     c.add_argument("--eager", action="store_true", help="do not torch.compile our model step")
     c.add_argument("--no-peer", action="store_true", help="skip pytorch_mppi (pip install pytorch-mppi)")
     c.add_argument("--latency-K", type=int, default=2048,
@@ -62,8 +64,13 @@ def run_controller(args: argparse.Namespace) -> int:
             import pytorch_mppi  # noqa: F401
         except ImportError:
             raise RuntimeError("pytorch_mppi is not installed (pip install pytorch-mppi, or --no-peer)") from None
+    if args.device and "cuda" in args.device:
+        import torch
+
+        if not torch.cuda.is_available():
+            raise RuntimeError("--device cuda: torch sees no CUDA device")
     res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
-                    latency_k=args.latency_K or None)
+                    latency_k=args.latency_K or None, devices=args.device)
     from dpm_ros.provenance import command_line, git_commit
 
     res["command"], res["git"] = command_line(), git_commit()

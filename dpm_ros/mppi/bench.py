@@ -18,14 +18,21 @@ from dpm_ros.mppi.costs import CostContext
 from dpm_ros.mppi.rollout import Trajectories
 
 
-def gemm_gflops(n: int = 1024, reps: int = 20) -> float:
-    """Sustained float32 GEMM rate [GFLOP/s] with the current torch thread count."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def gemm_gflops(n: int = 1024, reps: int = 20, device: str = "cpu") -> float:
+    """Sustained float32 GEMM rate [GFLOP/s] on ``device`` (CPU: with the current torch thread count)."""
+    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
     for _ in range(3):
         a @ b
+    _sync(device)
     t = time.perf_counter()
     for _ in range(reps):
         a @ b
+    _sync(device)
     return 2 * n ** 3 * reps / (time.perf_counter() - t) / 1e9
 
 
@@ -45,11 +52,13 @@ def _time(fn, iters: int) -> float:
     return 1000.0 * statistics.median(out)
 
 
-def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool, model=None) -> float:
+def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool, model=None,
+               device: str = "cpu") -> float:
+    """ms per ``SMPPI.plan`` (it ends in a host read of the action, so CUDA time is included)."""
     from dpm_ros.mppi.settings import build_controller
 
     v = {**settings, "samples": k, "horizon": t, "compile": compile_}
-    ctl = build_controller(v, track, model=model)
+    ctl = build_controller(v, track, model=model, device=device)
     h, pose = bench_history(), bench_pose()
     return _time(lambda: ctl.smppi.plan(h, pose, 8.0), iters)
 
@@ -187,7 +196,12 @@ def bench_latency(k: int, seconds: float = 20.0, risk: bool = True, threads: int
 
 
 def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, threads: int = 2,
-              peer: bool = True, progress: bool = True, latency_k: int | None = None) -> dict:
+              peer: bool = True, progress: bool = True, latency_k: int | None = None,
+              devices: list[str] | None = None) -> dict:
+    """The figures for every K on every device (default: CPU, and CUDA when torch sees one).
+
+    pytorch_mppi is measured on the CPU rows only (its CUDA path is not part of this comparison).
+    """
     import platform
 
     from dpm_ros.models.defaults import load_default_model
@@ -198,24 +212,27 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
     settings = load_controller_settings(overrides={"threads": threads, "model": "dpm"})
     track = load_track("circle", mu=0.5)
     model, _ = load_default_model("dpm")
-    rate = gemm_gflops()
+    devices = devices or (["cpu"] + (["cuda"] if torch.cuda.is_available() else []))
+    rates = {d: gemm_gflops(device=d) for d in devices}
+    rate = rates["cpu"] if "cpu" in rates else next(iter(rates.values()))
     rows = []
-    for k in ks:
-        ours = bench_ours(settings, track, k, t, iters, compile_)
-        paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(load_default_model("dpm")[0]))
+    for dev, k in ((d, k) for d in devices for k in ks):
+        ours = bench_ours(settings, track, k, t, iters, compile_, device=dev)
+        paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(load_default_model("dpm")[0]),
+                           device=dev)
         theirs = theirs_eager = None
-        if peer:
+        if peer and dev == "cpu":
             theirs = bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, iters, compile_)
             theirs_eager = (bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, max(2, iters // 3), False)
                             if compile_ else theirs)
-        bound = mlp_flops(model, k, t) / (rate * 1e9) * 1000.0
-        row = {"K": k, "T": t, "device": "cpu", "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
+        bound = mlp_flops(model, k, t) / (rates[dev] * 1e9) * 1000.0
+        row = {"K": k, "T": t, "device": dev, "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
                "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None,
                "ms_pytorch_mppi_eager": theirs_eager, "ms_dpm_ros_paper_physics": paper,
                "flop_bound_ms": bound, "percent_of_flop_bound": 100.0 * bound / ours}
         rows.append(row)
         if progress:
-            print(f"K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×; "
+            print(f"{dev} K={k:5d} T={t}: dpm_ros {ours:7.1f} ms" + (f"   pytorch_mppi {theirs:7.1f} ms ({theirs / ours:.1f}×; "
                                                               f"eager model {theirs_eager:.0f} ms)" if theirs else "")
                   + f"   FLOP bound {bound:5.1f} ms ({100 * bound / ours:.0f} %)   paper-physics DPM {paper:6.1f} ms",
                   flush=True)
@@ -229,4 +246,6 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
             print(f"state -> command over DDS (lockstep graph, DPM-R, K={latency_k}, controller threads {threads}): p50 {latency['p50_ms']:.1f} ms, "
                   f"p99 {latency['p99_ms']:.1f} ms", flush=True)
     return {"rows": rows, "estimator_ms": est_ms, "latency": latency, "machine": {"processor": platform.processor() or platform.machine(),
-                                       "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate}}
+                                       "torch": str(torch.__version__), "threads": threads, "gemm_gflops": rate,
+                                       "gemm_gflops_by_device": rates,
+                                       "cuda": torch.cuda.get_device_name(0) if "cuda" in devices else None}}

@@ -59,7 +59,7 @@ def test_run_bench_rows_have_every_figure():
 def test_report_is_a_table_of_the_measured_figures(tmp_path):
     from dpm_ros.mppi.bench_report import write_controller_report
 
-    res = {"rows": [{"K": 2048, "T": 30, "ms_dpm_ros": 40.0, "ms_pytorch_mppi": 80.0, "speedup": 2.0,
+    res = {"rows": [{"device": "cpu", "K": 2048, "T": 30, "ms_dpm_ros": 40.0, "ms_pytorch_mppi": 80.0, "speedup": 2.0,
                      "ms_pytorch_mppi_eager": 160.0, "ms_dpm_ros_paper_physics": 35.0, "flop_bound_ms": 14.0,
                      "percent_of_flop_bound": 35.0}],
            "estimator_ms": 1.5, "latency": {"K": 2048, "controller_threads": 2, "steps": 190, "p50_ms": 50.0,
@@ -67,5 +67,18 @@ def test_report_is_a_table_of_the_measured_figures(tmp_path):
            "machine": {"processor": "x86_64", "torch": "2.13.0", "threads": 2, "gemm_gflops": 85.0},
            "command": "dpm-ros bench controller", "git": "abc"}
     text = write_controller_report(res, tmp_path / "README.md", "why it is so").read_text()
-    assert "| 2048 | 30 | 40.0 | 80.0 | 2.0× | 160.0 | 4.0× | 35.0 | 14.0 | 35 % |" in text
+    assert "| cpu | 2048 | 30 | 40.0 | 80.0 | 2.0× | 160.0 | 4.0× | 35.0 | 14.0 | 35 % |" in text
     assert "p99 58.0 ms" in text and "why it is so" in text and "dpm-ros bench controller" in text
+
+
+def test_run_bench_on_an_explicit_device_list_labels_the_rows():
+    res = bench.run_bench([16], 3, iters=1, compile_=False, threads=1, peer=False, progress=False, devices=["cpu"])
+    assert [r["device"] for r in res["rows"]] == ["cpu"] and set(res["machine"]["gemm_gflops_by_device"]) == {"cpu"}
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+def test_run_bench_on_cuda():
+    res = bench.run_bench([64], 4, iters=1, compile_=False, threads=1, peer=False, progress=False,
+                          devices=["cpu", "cuda"])
+    cuda = [r for r in res["rows"] if r["device"] == "cuda"]
+    assert cuda and cuda[0]["ms_dpm_ros"] > 0 and cuda[0]["ms_pytorch_mppi"] is None
