@@ -21,7 +21,8 @@ smppi_controller:
     smooth_steer_rate: 50.0       # weight of δ̇² per step
     smooth_accel: 0.5             # weight of v̇_des² per step
     vehicle: ""                   # vehicle YAML whose steering block bounds δ, δ̇ ("" = config/vehicle.yaml)
-    steer_limit: .nan             # |δ| bound [rad]; .nan = the vehicle YAML's steering.max_angle (0.5)
+    steer_limit: .nan             # |δ| bound [rad]; .nan = steer_lock_share × the vehicle YAML's steering.max_angle (0.5)
+    steer_lock_share: 0.8         # share of full lock the plan may use (full lock is where the learned model has least data)
     steer_rate_limit: .nan        # |δ̇| bound [rad/s]; .nan = the vehicle YAML's steering.max_rate (0.7)
     accel_limit: 4.0              # |v̇_des| bound [m/s²]
     speed_max: 11.11              # v_des upper bound [m/s]

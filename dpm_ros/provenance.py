@@ -15,12 +15,17 @@ def command_line(argv: list[str] | None = None, prog: str = "dpm-ros") -> str:
 
 
 def git_commit(cwd: str | Path | None = None) -> str:
-    """HEAD of the checkout holding this package (``+dirty`` if it has local changes), or "unknown"."""
+    """HEAD of the checkout holding this package (``+dirty`` if it has local changes), or "unknown".
+
+    Changes under ``results/`` do not count: result commands run one after another rewrite those
+    tracked files, and that says nothing about the code that produced the next result.
+    """
     where = Path(cwd) if cwd else Path(__file__).resolve().parent
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
                               timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)",
+                                ":(top,exclude)results"], cwd=where,
                                capture_output=True, text=True, timeout=10, check=True).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -40,7 +40,8 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "smooth_steer_rate": (_S.smoothness[0], "weight of δ̇² per step", ""),
     "smooth_accel": (_S.smoothness[1], "weight of v̇_des² per step", ""),
     "vehicle": ("", "vehicle YAML whose steering limits bound δ and δ̇ ('' = config/vehicle.yaml)", ""),
-    "steer_limit": (math.nan, "|δ| bound; NaN = the vehicle YAML's steering.max_angle", "rad"),
+    "steer_limit": (math.nan, "|δ| bound; NaN = steer_lock_share × the vehicle YAML's steering.max_angle", "rad"),
+    "steer_lock_share": (0.8, "share of the full steering lock the plan may use when steer_limit is NaN", ""),
     "steer_rate_limit": (math.nan, "|δ̇| bound; NaN = the vehicle YAML's steering.max_rate", "rad/s"),
     "accel_limit": (_S.accel_limit, "|v̇_des| bound", "m/s²"),
     "speed_max": (_S.speed_max, "v_des upper bound", "m/s"),
@@ -78,13 +79,22 @@ NODE_ONLY = {"wait_for_risk", "risk_timeout", "publish_rollouts", "publish_track
 
 
 def steering_limits(v: dict[str, Any]) -> tuple[float, float]:
-    """(|δ| bound, |δ̇| bound): the parameters, or where NaN the vehicle YAML's steering limits."""
+    """(|δ| bound, |δ̇| bound): the parameters, or where NaN from the vehicle YAML's steering limits.
+
+    The δ bound from the vehicle is ``steer_lock_share`` of its full lock: a learned model has the
+    least data at full lock (in the shipped training set 0.1 % of the samples at μ ≤ 0.5 and
+    6–9 m/s have |δ| ≥ 0.49 rad), and a plan that leans on the model there trusts its guess of a
+    saturated front axle (results/circular notes: the car spiralled in at full lock).
+    """
     limit, rate = float(v["steer_limit"]), float(v["steer_rate_limit"])
     if math.isnan(limit) or math.isnan(rate):
         from dpm_ros.vehicle.chassis import load_chassis
 
         car = load_chassis(v.get("vehicle") or None)
-        limit = car.max_steer if math.isnan(limit) else limit
+        share = float(v.get("steer_lock_share", 1.0))
+        if not (0.0 < share <= 1.0):
+            raise ValueError(f"steer_lock_share must be in (0, 1], got {share!r}")
+        limit = share * car.max_steer if math.isnan(limit) else limit
         rate = car.max_steer_rate if math.isnan(rate) else rate
     return limit, rate
 

@@ -55,6 +55,7 @@ _RANGES: dict[str, dict[str, Any]] = {
     "smooth_steer_rate": {"lo": 0.0, "hi": 1e6}, "smooth_accel": {"lo": 0.0, "hi": 1e6},
     "steer_limit": {"lo": 0.0, "lo_open": True, "hi": 1.5, "allow_nan": True},
     "steer_rate_limit": {"lo": 0.0, "lo_open": True, "hi": 20.0, "allow_nan": True},
+    "steer_lock_share": {"lo": 0.0, "lo_open": True, "hi": 1.0},
     "accel_limit": {"lo": 0.0, "lo_open": True, "hi": 50.0}, "speed_max": {"lo": 0.0, "lo_open": True, "hi": 40.0},
     "weight_track": {"lo": 0.0, "hi": 1e9}, "weight_circle": {"lo": 0.0, "hi": 1e9},
     "weight_slip": {"lo": 0.0, "hi": 1e9}, "slip_threshold": {"lo": 0.0, "lo_open": True, "hi": 1.5},

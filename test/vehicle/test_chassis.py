@@ -58,9 +58,14 @@ def test_controller_steering_limits_come_from_the_vehicle_file(tmp_path):
                                              "cg_to_front_axle": 1.0},
                                  "steering": {"max_angle": 0.61, "max_rate": 0.9}}))
     shipped = smppi_config(load_controller_settings())
-    assert shipped.steer_limit == 0.5 and shipped.steer_rate_limit == 0.7      # config/vehicle.yaml
+    # config/vehicle.yaml: full lock 0.5 rad, of which the plan uses steer_lock_share (0.8)
+    assert shipped.steer_limit == pytest.approx(0.4) and shipped.steer_rate_limit == 0.7
     mine = smppi_config(load_controller_settings(overrides={"vehicle": str(f)}))
-    assert mine.steer_limit == 0.61 and mine.steer_rate_limit == 0.9
+    assert mine.steer_limit == pytest.approx(0.8 * 0.61) and mine.steer_rate_limit == 0.9
+    full = smppi_config(load_controller_settings(overrides={"vehicle": str(f), "steer_lock_share": 1.0}))
+    assert full.steer_limit == 0.61
+    with pytest.raises(ValueError, match="steer_lock_share"):
+        smppi_config(load_controller_settings(overrides={"steer_lock_share": 1.5}))
     fixed = smppi_config(load_controller_settings(overrides={"vehicle": str(f), "steer_limit": 0.3}))
     assert fixed.steer_limit == 0.3 and fixed.steer_rate_limit == 0.9
 
