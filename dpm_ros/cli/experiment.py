@@ -72,8 +72,7 @@ def run(args: argparse.Namespace) -> int:
         runs = [Run(c, "circle", mu, args.laps) for mu in (args.mu or [0.65, 0.6, 0.55, 0.5, 0.45, 0.4]) for c in ctrls]
     else:
         ctrls = args.controllers or ["dpm", "dpmr"]
-        if args.track != "racetrack_790":
-            load_track(args.track)                               # a bad name fails now, not in a worker
+        load_track(args.track)                                   # a bad name fails now, not in a worker
         runs = [Run(c, args.track, None, args.laps) for c in ctrls]
     prov = {"command": command_line(args.argv), "git": git_commit(),
             "mode": "in-process" if args.in_process else "ROS graph, lockstep",

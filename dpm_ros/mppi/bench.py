@@ -9,6 +9,7 @@ GEMM work (2·K·T·Σ fan_in·fan_out) at the GEMM rate measured in the same ru
 
 from __future__ import annotations
 
+import copy
 import statistics
 import time
 
@@ -212,19 +213,21 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
     settings = load_controller_settings(overrides={"threads": threads, "model": "dpm"})
     track = load_track("circle", mu=0.5)
     model, _ = load_default_model("dpm")
+
+    def fresh():                      # every controller compiles (patches) and converts its own copy
+        return copy.deepcopy(model)
+
     devices = devices or (["cpu"] + (["cuda"] if torch.cuda.is_available() else []))
     rates = {d: gemm_gflops(device=d) for d in devices}
     rate = rates["cpu"] if "cpu" in rates else next(iter(rates.values()))
     rows = []
     for dev, k in ((d, k) for d in devices for k in ks):
-        ours = bench_ours(settings, track, k, t, iters, compile_, device=dev)
-        paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(load_default_model("dpm")[0]),
-                           device=dev)
+        ours = bench_ours(settings, track, k, t, iters, compile_, model=fresh(), device=dev)
+        paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(model), device=dev)
         theirs = theirs_eager = None
         if peer and dev == "cpu":
-            theirs = bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, iters, compile_)
-            theirs_eager = (bench_pytorch_mppi(settings, track, load_default_model("dpm")[0], k, t, max(2, iters // 3), False)
-                            if compile_ else theirs)
+            theirs = bench_pytorch_mppi(settings, track, fresh(), k, t, iters, compile_)
+            theirs_eager = bench_pytorch_mppi(settings, track, fresh(), k, t, max(2, iters // 3), False) if compile_ else theirs
         bound = mlp_flops(model, k, t) / (rates[dev] * 1e9) * 1000.0
         row = {"K": k, "T": t, "device": dev, "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
                "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None,

@@ -91,7 +91,7 @@ def steering_limits(v: dict[str, Any]) -> tuple[float, float]:
         from dpm_ros.vehicle.chassis import load_chassis
 
         car = load_chassis(v.get("vehicle") or None)
-        share = float(v.get("steer_lock_share", 1.0))
+        share = float(v["steer_lock_share"])
         if not (0.0 < share <= 1.0):
             raise ValueError(f"steer_lock_share must be in (0, 1], got {share!r}")
         limit = share * car.max_steer if math.isnan(limit) else limit

@@ -112,7 +112,8 @@ class SMPPI:
         actions = self.integrate(self.V)
         action = (float(actions[0, 0]), float(actions[0, 1]))
         finite = torch.isfinite(cost)
-        result = PlanResult(action=action, actions=actions.clone(), predict=self._predictor(history, pose, actions.clone()),
+        kept = actions.clone()
+        result = PlanResult(action=action, actions=kept, predict=self._predictor(history, pose, kept),
                             min_cost=float(s_min), mean_cost=float(cost[finite].mean()) if finite.any() else float("inf"),
                             effective_samples=float(1.0 / (w ** 2).sum()), seconds=0.0)
         if n_rollouts > 0:
