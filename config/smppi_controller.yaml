@@ -27,6 +27,8 @@ smppi_controller:
     accel_limit: 4.0              # |v̇_des| bound [m/s²]
     speed_max: 11.11              # v_des upper bound [m/s]
     weight_track: 10000.0         # weight of the cost map M (outside the track)
+    track_absorbing: true         # a rollout that left the track counts as outside for the rest of its horizon
+    track_margin: 0.0             # keep-out band inside each track edge the cost map counts as outside [m]
     weight_circle: 1.0            # weight of (√(px²+py²) − R)² (circle track only)
     weight_slip: 1.0              # weight of the slip cost
     slip_threshold: 0.1           # α_th of the slip cost's hard part [rad]

@@ -21,7 +21,8 @@ train:
 seeds: [0, 1, 2]
 dpm:
   physics_guard: true     # coefficients bounded to physical ranges (false: unbounded affine map)
-  steering: learned_lag   # "command" = the paper's δ_t; "learned_lag" = first-order steering actuator, learned τ
+  steering: rate_limited  # "command" = the paper's δ_t; "learned_lag" = first-order steering actuator, learned τ;
+                          # "rate_limited" = rate-limited first-order actuator over the history, learned τ and rate
   substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)
   relaxation: true        # transient tire slip with learned relaxation lengths (paper: false)
   low_speed: 1.0          # [m/s] vx floor in the slip angles

@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--epochs", type=int, default=None, help="epoch budget (overrides the config)")
     p.add_argument("--hidden", type=_ints, default=None, help="hidden widths, e.g. 64,64,64")
     p.add_argument("--no-physics-guard", action="store_true", help="DPM: unbounded Pacejka coefficients")
-    p.add_argument("--steering", choices=("command", "learned_lag"), default=None, help="DPM: δ of the physics layers")
+    p.add_argument("--steering", choices=("command", "learned_lag", "rate_limited"), default=None, help="DPM: δ of the physics layers")
     p.add_argument("--substeps", type=int, default=None, help="DPM: Euler sub-steps of the bicycle layer")
     p.add_argument("--relaxation", choices=("on", "off"), default=None, help="DPM: transient tire slip")
     p.add_argument("--label", default=None,

@@ -9,7 +9,7 @@ from typing import Any
 STATE_NAMES = ("vx", "vy", "r")
 ACTION_NAMES = ("delta", "v_des")
 FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
-STEERING_MODES = ("command", "learned_lag")
+STEERING_MODES = ("command", "learned_lag", "rate_limited")
 
 
 @dataclass(frozen=True)
@@ -22,10 +22,11 @@ class VehicleConstants:
     lr: float
     gravity: float = 9.81
     front_load_share: float | None = None   # static Fz split; None: from the CoG position, lr / (lf + lr)
+    max_steer_rate: float | None = None     # [rad/s] steering actuator rate limit (start value of the learned one)
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
-            if k == "front_load_share" and v is None:
+            if k in ("front_load_share", "max_steer_rate") and v is None:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
@@ -48,7 +49,7 @@ class VehicleConstants:
     @classmethod
     def from_vehicle_params(cls, params: Any) -> VehicleConstants:
         return cls(mass=params.mass, yaw_inertia=params.yaw_inertia, lf=params.lf, lr=params.lr,
-                   gravity=float(params["chassis.gravity"]))
+                   gravity=float(params["chassis.gravity"]), max_steer_rate=float(params["steering.max_rate"]))
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,11 @@ class ModelConfig:
     ``steering`` picks the δ the DPM's slip angles and bicycle layer use: ``"command"`` is the
     paper's δ_t; ``"learned_lag"`` is δ_t − w·(δ_t − δ_{t−1}) with one learned w ∈ (0, 1), which
     absorbs an actuator and tire-relaxation lag of up to one period (both δ's are in the history, so
-    a controller can roll it out).  ``substeps`` integrates the bicycle layer in that many Euler
+    a controller can roll it out).  ``"rate_limited"`` is the structure of a real steering actuator,
+    δ̇ = clamp((δ_cmd − δ)/τ, ±ρ) with τ and ρ learned (ρ starts at the vehicle's ``max_steer_rate``):
+    it is run over the commands of the whole history from the oldest one, so a command step larger
+    than the actuator covers in one period is still being followed periods later (a first-order lag
+    cannot say that); rollouts carry its state from step to step.  ``substeps`` integrates the bicycle layer in that many Euler
     steps over ``dt`` with the network's coefficients held and the slip angles re-evaluated: at
     low speed the lateral dynamics are faster than 1/dt and a single step overshoots.
 
@@ -97,8 +102,8 @@ class ModelConfig:
             raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
-        if (self.steering == "learned_lag" or self.relaxation) and self.history < 2:
-            raise ValueError("steering 'learned_lag' and relaxation need a history of at least 2 steps")
+        if (self.steering != "command" or self.relaxation) and self.history < 2:
+            raise ValueError(f"steering {self.steering!r} and relaxation need a history of at least 2 steps")
         for k in ("dt", "low_speed", "c_alpha_threshold", "stiffness_slip_min"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):

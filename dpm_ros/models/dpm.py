@@ -49,9 +49,12 @@ class DeepPacejkaModel(nn.Module):
         self.input_norm = Normalizer(config.input_size)
         self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
         self.trunk = Trunk(config.input_size, config.hidden, len(COEFFICIENTS))
-        if config.steering == "learned_lag":
+        if config.steering in ("learned_lag", "rate_limited"):
             # steering actuator time constant τ = exp(log_tau) [s], starts at 0.05 s (a typical EPS)
             self.log_tau = nn.Parameter(torch.tensor(math.log(0.05)))
+        if config.steering == "rate_limited":
+            # actuator rate limit ρ = exp(log_rate) [rad/s], starts at the vehicle file's (1 rad/s if absent)
+            self.log_rate = nn.Parameter(torch.tensor(math.log(config.vehicle.max_steer_rate or 1.0)))
         if config.relaxation:
             # relaxation lengths σ_f, σ_r [m] = exp(log_sigma), start at 0.5 m (passenger tire)
             self.log_sigma = nn.Parameter(torch.full((2,), math.log(0.5)))
@@ -63,6 +66,35 @@ class DeepPacejkaModel(nn.Module):
     def steering_time_constant(self) -> torch.Tensor:
         """τ [s] of the first-order steering lag (steering 'learned_lag')."""
         return torch.exp(self.log_tau).clamp(1e-3, 1.0)
+
+    def steering_rate_limit(self) -> torch.Tensor:
+        """ρ [rad/s] of the rate-limited steering actuator (steering 'rate_limited')."""
+        return torch.exp(self.log_rate).clamp(0.05, 20.0)
+
+    def _actuator_step(self, delta: torch.Tensor, cmd: torch.Tensor, h: float) -> torch.Tensor:
+        """δ after ``h`` of δ̇ = clamp((cmd − δ)/τ, ±ρ): the exact first-order move, rate-limited."""
+        move = (cmd - delta) * (1.0 - torch.exp(-h / self.steering_time_constant()))
+        lim = self.steering_rate_limit() * h
+        return delta + torch.maximum(torch.minimum(move, lim), -lim)
+
+    def _actuator_at_t(self, history: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """Actuator angle at t and its mean over each history interval (oldest first → index j).
+
+        Run over the history's commands from the oldest one, which it is taken to have reached;
+        ``means[j]`` is the mean angle over [t−j−1, t−j] (command of history step j + 1).
+        """
+        n = self.config.substeps
+        h = self.config.dt / n
+        last = history.shape[1] - 1
+        delta = history[:, last, 3]
+        means: list[torch.Tensor] = [delta] * last
+        for j in range(last - 1, -1, -1):
+            cmd, acc = history[:, j + 1, 3], torch.zeros_like(delta)
+            for _ in range(n):
+                nxt = self._actuator_step(delta, cmd, h)
+                acc, delta = acc + 0.5 * (delta + nxt), nxt
+            means[j] = acc / n
+        return delta, means
 
     def steering_angle(self, history: torch.Tensor, step: int = 0, frac: float = 0.5) -> torch.Tensor:
         """δ (N,) at ``frac``·dt after the command of history ``step`` was issued.
@@ -82,20 +114,24 @@ class DeepPacejkaModel(nn.Module):
         a = torch.exp(-torch.clamp(vx, min=self.config.low_speed) * dt / sigma)
         return a * alpha + (1.0 - a) * alpha_kin
 
-    def _transient_slip_at_t(self, history: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _transient_slip_at_t(self, history: torch.Tensor,
+                             angles: list[torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """(α_f, α_r) at t, filtered from the kinematic slip over the history, oldest to newest.
 
         Over the interval [t−j−1, t−j] the steering is the one commanded at its start (history step
-        j+1) and the state moves from x_{j+1} to x_j; the filter input is the midpoint slip.
+        j+1) seen through the steering mode (or ``angles[j]``, the rate-limited actuator's mean) and
+        the state moves from x_{j+1} to x_j; the filter input is the midpoint slip.
         """
         cfg, veh = self.config, self.config.vehicle
+        if angles is None and cfg.steering == "rate_limited":
+            angles = self._actuator_at_t(history)[1]
         sig = self.relaxation_lengths()
         last = history.shape[1] - 1
         x = history[:, last]
         a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], self.steering_angle(history, last), veh.lf, veh.lr,
                                cfg.low_speed)
         for j in range(last - 1, -1, -1):
-            d = self.steering_angle(history, j + 1)
+            d = self.steering_angle(history, j + 1) if angles is None else angles[j]
             x0, x1 = history[:, j + 1], history[:, j]
             k0 = slip_angles(x0[:, 0], x0[:, 1], x0[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
             k1 = slip_angles(x1[:, 0], x1[:, 1], x1[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
@@ -126,10 +162,11 @@ class DeepPacejkaModel(nn.Module):
         res, latent, _ = self._physics(history, coeffs, None)
         return res, latent
 
-    def _physics(self, history: torch.Tensor, coeffs: torch.Tensor, slip: tuple | None):
-        """Sub-stepped Pacejka + bicycle layers; also returns the transient slip at t + dt.
+    def _physics(self, history: torch.Tensor, coeffs: torch.Tensor, carry: tuple | None):
+        """Sub-stepped Pacejka + bicycle layers; also returns the carry at t + dt.
 
-        ``slip`` (α_f, α_r) at t replaces the history filter when given (rollouts carry it).
+        ``carry`` — (α_f, α_r) transient slip, plus the actuator angle with steering 'rate_limited'
+        — at t replaces the history filter when given (rollouts carry it from step to step).
         """
         cfg, veh = self.config, self.config.vehicle
         x = history[:, 0]
@@ -138,11 +175,22 @@ class DeepPacejkaModel(nn.Module):
         h = cfg.dt / cfg.substeps
         vx, vy, r = vx0, vy0, r0
         latent = None
+        actuated = cfg.steering == "rate_limited"
+        means = None
+        if actuated:
+            if carry is None:
+                d_act, means = self._actuator_at_t(history)
+            else:
+                d_act = carry[2]
         if cfg.relaxation:
             sig = self.relaxation_lengths()
-            a_f, a_r = self._transient_slip_at_t(history) if slip is None else slip
+            a_f, a_r = self._transient_slip_at_t(history, means) if carry is None else carry[:2]
         for i in range(cfg.substeps):
-            delta = self.steering_angle(history, 0, (i + 0.5) / cfg.substeps)
+            if actuated:
+                d_next = self._actuator_step(d_act, history[:, 0, 3], h)
+                delta, d_act = 0.5 * (d_act + d_next), d_next
+            else:
+                delta = self.steering_angle(history, 0, (i + 0.5) / cfg.substeps)
             if not cfg.relaxation:
                 a_f, a_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
             elif i > 0:
@@ -154,11 +202,13 @@ class DeepPacejkaModel(nn.Module):
                 latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
             dvx, dvy, dyaw = bicycle_terms(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
             vx, vy, r = vx + h * dvx, vy + h * dvy, r + h * dyaw
-        slip_next = None
+        carry_next = None
         if cfg.relaxation:
             k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
-            slip_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
-        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=0).t(), latent, slip_next
+            carry_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
+        if actuated:
+            carry_next = (*(carry_next or (None, None)), d_act)
+        return torch.stack((vx - vx0, vy - vy0, r - r0), dim=0).t(), latent, carry_next
 
     def latent(self, history: torch.Tensor) -> Latent:
         """The latent read-out at x_t only (no bicycle integration): what the estimator needs."""
@@ -168,7 +218,11 @@ class DeepPacejkaModel(nn.Module):
             a_f, a_r = self._transient_slip_at_t(history)
         else:
             x = history[:, 0]
-            delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)
+            if cfg.steering == "rate_limited":
+                d_t = self._actuator_at_t(history)[0]
+                delta = 0.5 * (d_t + self._actuator_step(d_t, history[:, 0, 3], cfg.dt / cfg.substeps))
+            else:
+                delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)
             a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], delta, veh.lf, veh.lr, cfg.low_speed)
         fy_f = pacejka(a_f, coeffs[:, 1], coeffs[:, 2], coeffs[:, 3], coeffs[:, 4], veh.fz_front)
         fy_r = pacejka(a_r, coeffs[:, 5], coeffs[:, 6], coeffs[:, 7], coeffs[:, 8], veh.fz_rear)
@@ -177,12 +231,13 @@ class DeepPacejkaModel(nn.Module):
     def rollout_step(self, history: torch.Tensor, carry):
         """One prediction inside a rollout: residual and the carried transient slip for the next step.
 
-        ``carry`` None (the first step) filters the slip from the history like :meth:`forward`; later
-        steps take the slip the previous step ended with instead of re-filtering predicted states.
+        ``carry`` None (the first step) filters the slip (and runs the actuator) over the history like
+        :meth:`forward`; later steps take what the previous step ended with instead of re-filtering
+        predicted states.
         """
         z = self.trunk.forward_columns(self.input_norm.forward_columns(columns(history))).t()
-        res, _, slip_next = self._physics(history, self.coefficients(z), carry)
-        return res, slip_next
+        res, _, carry_next = self._physics(history, self.coefficients(z), carry)
+        return res, carry_next
 
     def _latent(self, fy_f, fy_r, fx, a_f, a_r, coeffs) -> Latent:
         cfg, veh = self.config, self.config.vehicle

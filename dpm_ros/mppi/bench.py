@@ -64,41 +64,61 @@ def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool
     return _time(lambda: ctl.smppi.plan(h, pose, 8.0), iters)
 
 
+PEER_STATE = 26      # 20 history values, pose (px, py, θ), 2 transient slips, the steering actuator angle
+
+
+def _peer_carry(model):
+    """Which carried values the model's ``rollout_step`` uses: (transient slip, actuator angle)."""
+    cfg = model.config
+    return bool(getattr(cfg, "relaxation", False)), getattr(cfg, "steering", "") == "rate_limited"
+
+
 def peer_dynamics(model, dt: float = 0.1):
     """pytorch_mppi's ``dynamics(state, action)`` doing our rollout's work for one step.
 
-    state = the 20 history values (newest first), the pose (px, py, θ) and the DPM's two carried
-    transient slip angles; the model's ``rollout_step`` runs on the history with that carry.
+    state (:data:`PEER_STATE` values) = the 20 history values (newest first), the pose (px, py, θ),
+    the DPM's two carried transient slip angles and its carried steering-actuator angle (each zero
+    where the model has none); the model's ``rollout_step`` runs on the history with that carry.
     """
-    carries = bool(getattr(model.config, "relaxation", False))
+    slips, actuated = _peer_carry(model) if hasattr(model, "config") else (False, False)
 
     def dynamics(state, action):
         hist = state[:, :20].reshape(-1, 4, 5).clone()
         hist[:, 0, 3:] = action
-        res, carry = model.rollout_step(hist, (state[:, 23], state[:, 24]) if carries else None)
+        carry = None
+        if actuated:
+            carry = (state[:, 23], state[:, 24], state[:, 25]) if slips else (None, None, state[:, 25])
+        elif slips:
+            carry = (state[:, 23], state[:, 24])
+        res, carry = model.rollout_step(hist, carry)
         x_next = hist[:, 0, :3] + res
         px, py, yaw = state[:, 20], state[:, 21], state[:, 22]
         vx, vy, r = x_next[:, 0], x_next[:, 1], x_next[:, 2]
         yaw_n = yaw + r * dt
         px_n = px + (vx * torch.cos(yaw_n) - vy * torch.sin(yaw_n)) * dt
         py_n = py + (vx * torch.sin(yaw_n) + vy * torch.cos(yaw_n)) * dt
-        slip = torch.stack(carry, 1) if carries else state[:, 23:25]
+        slip = torch.stack(carry[:2], 1) if slips else state[:, 23:25]
+        act = carry[2][:, None] if actuated else state[:, 25:26]
         newest = torch.cat([x_next, action], dim=1)[:, None]
         hist = torch.cat([newest, hist[:, :3]], dim=1)
-        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1), slip], 1)
+        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1), slip, act], 1)
 
     return dynamics
 
 
 def peer_state(model, history: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
-    """The 25-value state of :func:`peer_dynamics` for ``history`` (4, 5) and ``pose``."""
-    s0 = torch.zeros(25)
+    """The :data:`PEER_STATE`-value state of :func:`peer_dynamics` for ``history`` (4, 5) and ``pose``."""
+    s0 = torch.zeros(PEER_STATE)
     s0[:20] = history.reshape(-1).float()
     s0[20:23] = pose.float()
-    if getattr(model.config, "relaxation", False):
-        with torch.no_grad():
-            a_f, a_r = model._transient_slip_at_t(s0[None, :20].reshape(1, 4, 5))
-        s0[23], s0[24] = float(a_f), float(a_r)
+    slips, actuated = _peer_carry(model) if hasattr(model, "config") else (False, False)
+    with torch.no_grad():
+        window = s0[None, :20].reshape(1, 4, 5)
+        if slips:
+            a_f, a_r = model._transient_slip_at_t(window)
+            s0[23], s0[24] = float(a_f), float(a_r)
+        if actuated:
+            s0[25] = float(model._actuator_at_t(window)[0])
     return s0
 
 
@@ -127,7 +147,7 @@ def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int,
     dynamics = peer_dynamics(model)
     step = torch.compile(dynamics, dynamic=False, options=COMPILE_OPTIONS) if compile_ else dynamics
     noise = torch.diag(torch.tensor([settings["noise_steer_rate"], settings["noise_accel"]]) ** 2)
-    ctl = SMPPI(step, running_cost, 25, noise, num_samples=k, horizon=t, lambda_=float(settings["temperature"]),
+    ctl = SMPPI(step, running_cost, PEER_STATE, noise, num_samples=k, horizon=t, lambda_=float(settings["temperature"]),
                 u_min=torch.tensor([-steer_rate, -settings["accel_limit"]]),
                 u_max=torch.tensor([steer_rate, settings["accel_limit"]]),
                 action_min=torch.tensor([-steer_limit, 0.0]),

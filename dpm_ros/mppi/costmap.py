@@ -1,5 +1,8 @@
 """The paper's 2-D cost map M(px, py): 1 outside the track boundary, 0 inside, as a torch grid.
 
+``edge_margin`` moves the boundary that inward on both sides: the plan then keeps the centre of
+gravity that far from the edge, a margin for the car's half width and for the model's errors.
+
 Built once per track from :meth:`dpm_ros.track.Track.is_outside` at ``resolution``; a lookup is a
 gather, so thousands of rollout points cost one indexing op.  Points off the grid count as outside.
 """
@@ -11,10 +14,11 @@ import torch
 
 
 class CostMap:
-    def __init__(self, track, resolution: float = 0.25, margin: float = 5.0,
+    def __init__(self, track, resolution: float = 0.25, margin: float = 5.0, edge_margin: float = 0.0,
                  device: str | torch.device = "cpu", dtype: torch.dtype = torch.float32) -> None:
         if not (resolution > 0):
             raise ValueError("cost map resolution must be > 0")
+        self.edge_margin = float(edge_margin)
         self.track_name = track.name
         self.bounded = track.width is not None
         if not self.bounded:                   # flat ground: nowhere is outside
@@ -30,7 +34,7 @@ class CostMap:
         xs = x0 + (np.arange(nx) + 0.5) * resolution
         ys = y0 + (np.arange(ny) + 0.5) * resolution
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
-        outside = np.asarray(track.is_outside(gx.ravel(), gy.ravel()), dtype=np.float64).reshape(nx, ny)
+        outside = np.asarray(track.is_outside(gx.ravel(), gy.ravel(), self.edge_margin), dtype=np.float64).reshape(nx, ny)
         self.origin = (float(x0), float(y0))
         self.resolution = float(resolution)
         self.grid = torch.as_tensor(outside, dtype=dtype, device=device)

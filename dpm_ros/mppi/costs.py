@@ -35,16 +35,25 @@ class Critic:
 
 
 class TrackBoundary(Critic):
-    """weight·M(px, py): the impulse-like penalty for leaving the track (paper: 10000)."""
+    """weight·M(px, py): the impulse-like penalty for leaving the track (paper: 10000).
+
+    ``absorbing``: a rollout that has left the track counts as outside for the rest of the horizon
+    (leaving ends the run).  Per-step M alone rewards a short excursion: when every sample left the
+    track, the cheapest was the one that crossed the outside band fastest, and the plan sped up
+    towards the edge (race track, measured).  With it, leaving later is always cheaper.
+    """
 
     name = "track"
 
-    def __init__(self, cost_map: CostMap, weight: float = 10000.0, enabled: bool = True) -> None:
+    def __init__(self, cost_map: CostMap, weight: float = 10000.0, enabled: bool = True,
+                 absorbing: bool = False) -> None:
         super().__init__(weight, enabled)
         self.cost_map = cost_map
+        self.absorbing = bool(absorbing)
 
     def __call__(self, traj: Trajectories, ctx: CostContext) -> torch.Tensor:
-        return self.cost_map(traj.px, traj.py)
+        m = self.cost_map(traj.px, traj.py)
+        return torch.cummax(m, dim=-1).values if self.absorbing else m
 
 
 class CircleTracking(Critic):
@@ -111,9 +120,11 @@ class CostFunction:
         raise KeyError(name)
 
 
-def default_costs(track, device="cpu", dtype=torch.float32, slip_threshold: float = 0.1) -> CostFunction:
+def default_costs(track, device="cpu", dtype=torch.float32, slip_threshold: float = 0.1,
+                  edge_margin: float = 0.0, absorbing: bool = False) -> CostFunction:
     """Track (+ circle tracking on the circle), Slip, Speed with the paper's weights."""
-    critics: list[Critic] = [TrackBoundary(CostMap(track, device=device, dtype=dtype))]
+    critics: list[Critic] = [TrackBoundary(CostMap(track, edge_margin=edge_margin, device=device, dtype=dtype),
+                                           absorbing=absorbing)]
     if track.kind == "circle":
         critics.append(CircleTracking(radius=float(track.radius)))
     critics += [SlipPenalty(threshold=slip_threshold), SpeedTracking()]

@@ -46,6 +46,8 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "accel_limit": (_S.accel_limit, "|v̇_des| bound", "m/s²"),
     "speed_max": (_S.speed_max, "v_des upper bound", "m/s"),
     "weight_track": (10000.0, "weight of the cost map M (outside the track)", ""),
+    "track_absorbing": (True, "a rollout that left the track counts as outside for the rest of its horizon", ""),
+    "track_margin": (0.0, "keep-out band inside each track edge that the cost map counts as outside", "m"),
     "weight_circle": (1.0, "weight of (√(px²+py²) − R)² (circle track only)", ""),
     "weight_slip": (1.0, "weight of the slip cost", ""),
     "slip_threshold": (0.1, "α_th of the slip cost's hard part", "rad"),
@@ -117,7 +119,8 @@ def risk_law(v: dict[str, Any]) -> RiskSpeedLaw:
 def build_costs(v: dict[str, Any], track, device: str = "cpu"):
     from dpm_ros.mppi.costs import default_costs
 
-    costs = default_costs(track, device=device, slip_threshold=float(v["slip_threshold"]))
+    costs = default_costs(track, device=device, slip_threshold=float(v["slip_threshold"]),
+                          edge_margin=float(v["track_margin"]), absorbing=bool(v["track_absorbing"]))
     for name, key in (("track", "weight_track"), ("circle", "weight_circle"), ("slip", "weight_slip"),
                       ("speed", "weight_speed")):
         try:

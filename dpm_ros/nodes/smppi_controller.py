@@ -57,11 +57,11 @@ _RANGES: dict[str, dict[str, Any]] = {
     "steer_rate_limit": {"lo": 0.0, "lo_open": True, "hi": 20.0, "allow_nan": True},
     "steer_lock_share": {"lo": 0.0, "lo_open": True, "hi": 1.0},
     "accel_limit": {"lo": 0.0, "lo_open": True, "hi": 50.0}, "speed_max": {"lo": 0.0, "lo_open": True, "hi": 40.0},
-    "weight_track": {"lo": 0.0, "hi": 1e9}, "weight_circle": {"lo": 0.0, "hi": 1e9},
+    "weight_track": {"lo": 0.0, "hi": 1e9}, "track_margin": {"lo": 0.0, "hi": 10.0}, "weight_circle": {"lo": 0.0, "hi": 1e9},
     "weight_slip": {"lo": 0.0, "hi": 1e9}, "slip_threshold": {"lo": 0.0, "lo_open": True, "hi": 1.5},
     "weight_speed": {"lo": 0.0, "hi": 1e9}, "seed": {"lo": 0, "hi": 2**31 - 1}, "threads": {"lo": 0, "hi": 256},
 }
-_STATIC = {"model", "vehicle", "track", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
+_STATIC = {"model", "vehicle", "track", "track_margin", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
 SPECS = (
     *(ParamSpec(name, default, desc, unit=unit, dynamic=name not in _STATIC,
                 kind=BOOL if isinstance(default, bool) else INT if isinstance(default, int) else

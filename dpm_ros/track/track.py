@@ -137,12 +137,17 @@ class Track:
         """Signed lateral offset [m] from the centre line, + = left (NaN on flat ground)."""
         return self.project(x, y)[1]
 
-    def is_outside(self, x: Any, y: Any) -> np.ndarray:
-        """The paper's cost map M: True where ``|lateral offset| > width / 2`` (never on flat ground)."""
+    def is_outside(self, x: Any, y: Any, margin: float = 0.0) -> np.ndarray:
+        """The paper's cost map M: True where ``|lateral offset| > width / 2 − margin`` (never on flat ground).
+
+        ``margin`` > 0 shrinks the lane on both sides (a planner's keep-out band along the edges).
+        """
         if self.width is None:
             shape = np.broadcast_shapes(np.shape(x), np.shape(y))
             return _scalar(np.zeros(shape, dtype=bool))
-        return _scalar(np.abs(np.asarray(self.distance_to_centerline(x, y))) > 0.5 * self.width)
+        if not (0.0 <= margin < 0.5 * self.width):
+            raise TrackError(f"{self.name}: edge margin must be in [0, {0.5 * self.width:g}) m, got {margin!r}")
+        return _scalar(np.abs(np.asarray(self.distance_to_centerline(x, y))) > 0.5 * self.width - margin)
 
     def pose_at(self, s: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centre-line point and heading ``(x, y, yaw)`` at arc length ``s`` (wraps on closed tracks)."""

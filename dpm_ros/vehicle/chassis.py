@@ -55,7 +55,8 @@ class Chassis:
         from dpm_ros.models.config import VehicleConstants
 
         return VehicleConstants(mass=self.mass, yaw_inertia=self.yaw_inertia, lf=self.lf, lr=self.lr,
-                                gravity=self.gravity, front_load_share=self.front_load_share)
+                                gravity=self.gravity, front_load_share=self.front_load_share,
+                                max_steer_rate=self.max_steer_rate)
 
 
 def _value(entry: Any, name: str, path: str) -> float:

@@ -207,6 +207,41 @@ def test_learned_steering_lag_is_a_first_order_actuator():
         ModelConfig(kind="dpm", vehicle=VEH, substeps=0)
 
 
+def test_rate_limited_steering_slews_at_the_rate_limit_and_lags_small_steps():
+    veh = VehicleConstants(mass=2000.0, yaw_inertia=4000.0, lf=1.2, lr=1.6, max_steer_rate=0.7)
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=veh, steering="rate_limited", substeps=4)).double()
+    assert float(m.steering_rate_limit()) == pytest.approx(0.7)        # starts at the vehicle's rate
+    h = torch.zeros(2, 4, 5, dtype=torch.float64)
+    h[:, :, 0] = 8.0
+    h[0, :3, 3] = 0.3       # a 0.3 rad step commanded two periods before t: slewing at 0.7 rad/s
+    h[1, :3, 3] = 0.01      # a small step: below τ·ρ per sub-step, a pure first-order lag
+    with torch.no_grad():
+        d_t, means = m._actuator_at_t(h)
+        assert float(d_t[0]) == pytest.approx(0.14, abs=1e-9)          # 2 periods × 0.07 rad
+        assert [float(x) for x in (means[2][0], means[1][0], means[0][0])] == pytest.approx([0.0, 0.035, 0.105])
+        tau = float(m.steering_time_constant())
+        assert float(d_t[1]) == pytest.approx(0.01 * (1 - math.exp(-0.2 / tau)), rel=1e-9)
+        m.log_rate.fill_(math.log(20.0))                                 # no rate limit: only the lag
+        assert float(m._actuator_at_t(h)[0][0]) == pytest.approx(0.3 * (1 - math.exp(-0.2 / tau)), rel=1e-9)
+        m.log_rate.fill_(math.log(0.7))
+    m(history(8)).pow(2).sum().backward()
+    assert m.log_rate.grad.abs() > 0 and m.log_tau.grad.abs() > 0
+    # a rollout carries the actuator angle: step 2 starts where step 1's actuator ended
+    with torch.no_grad():
+        w = h.clone()
+        res1, carry = m.rollout_step(w, None)
+        assert len(carry) == 3 and float(carry[2][0]) == pytest.approx(0.21, abs=1e-9)
+        nxt = torch.roll(w, 1, dims=1)
+        nxt[:, 0, :3] = w[:, 0, :3] + res1
+        nxt[:, 0, 3:] = w[:, 0, 3:]
+        _, carry2 = m.rollout_step(nxt, carry)
+        d, tau, lim = 0.21, float(m.steering_time_constant()), 0.7 * 0.025   # by hand, 4 sub-steps
+        for _ in range(4):
+            d += max(-lim, min(lim, (0.3 - d) * (1 - math.exp(-0.025 / tau))))
+        assert 0.27 < d < 0.28                  # slewing, then the lag near the command
+        assert float(carry2[2][0]) == pytest.approx(d, abs=1e-9)
+
+
 def test_relaxation_is_kinematic_in_steady_state_and_lags_a_step():
     m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, relaxation=True, substeps=2)).double()
     steady = torch.zeros(3, 4, 5, dtype=torch.float64)

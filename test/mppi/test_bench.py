@@ -12,10 +12,24 @@ from dpm_ros.mppi import bench
 from dpm_ros.mppi.rollout import rollout
 
 
-@pytest.mark.parametrize("kind", ["dpm", "ffnn"])
+def _rate_limited_dpm():
+    """The shipped DPM's weights with the rate-limited steering actuator (its τ, a rate of 0.7 rad/s)."""
+    import dataclasses
+
+    from dpm_ros.models.dpm import DeepPacejkaModel
+
+    shipped = load_default_model("dpm")[0]
+    veh = dataclasses.replace(shipped.config.vehicle, max_steer_rate=0.7)
+    model = DeepPacejkaModel(dataclasses.replace(shipped.config, steering="rate_limited", vehicle=veh))
+    model.load_state_dict(shipped.state_dict(), strict=False)
+    return model
+
+
+@pytest.mark.parametrize("kind", ["dpm", "ffnn", "dpm_rate_limited"])
 def test_peer_dynamics_predict_what_our_rollout_predicts(kind):
-    model = load_default_model(kind)[0].float().eval()
+    model = (_rate_limited_dpm() if kind == "dpm_rate_limited" else load_default_model(kind)[0]).float().eval()
     h, pose = bench.bench_history().float(), bench.bench_pose().float()
+    h[1:, 3] = torch.tensor([0.2, 0.1, 0.0])     # a steering history the actuator is still following
     g = torch.Generator().manual_seed(1)
     actions = torch.stack([0.1 * torch.randn(8, 10, generator=g), 7.0 + torch.randn(8, 10, generator=g)], -1)
     dyn = bench.peer_dynamics(model)

@@ -47,6 +47,34 @@ def test_cost_map_matches_the_track():
     assert costs(t, CostContext(8.0)).item() == pytest.approx(20000.0)
 
 
+def test_track_margin_moves_the_boundary_inward_on_both_sides():
+    track = load_track("circle")                     # R = 20 m, width 16 m: edges at 12 and 28 m
+    pts = torch.tensor([[26.5, 0.0], [27.5, 0.0], [13.5, 0.0], [12.5, 0.0], [20.0, 0.0]])
+    assert CostMap(track, edge_margin=0.0)(pts[:, 0], pts[:, 1]).tolist() == [0.0, 0.0, 0.0, 0.0, 0.0]
+    assert CostMap(track, edge_margin=1.0)(pts[:, 0], pts[:, 1]).tolist() == [0.0, 1.0, 0.0, 1.0, 0.0]
+    costs = default_costs(track, edge_margin=1.0)
+    t = traj(px=[27.5, 20.0], py=[0.0, 0.0], vx=[8.0, 8.0])
+    assert costs.by_name("track")(t, CostContext(8.0)).sum().item() == 1.0
+    with pytest.raises(ValueError, match="edge margin"):
+        CostMap(track, edge_margin=8.0)              # no lane left
+    with pytest.raises(ValueError, match="edge margin"):
+        CostMap(track, edge_margin=-0.5)
+
+
+def test_absorbing_track_cost_makes_leaving_later_cheaper_than_a_short_excursion():
+    from dpm_ros.mppi.costs import TrackBoundary
+
+    m = CostMap(load_track("circle"))
+    # sample 0 leaves at step 1 and comes back at step 2 (a fast excursion); sample 1 leaves at step 3
+    px = torch.tensor([[20.0, 29.0, 20.0, 20.0], [20.0, 20.0, 20.0, 29.0]])
+    t = Trajectories(px, torch.zeros_like(px), *(torch.zeros_like(px) for _ in range(4)))
+    per_step = TrackBoundary(m)(t, CostContext(8.0)).sum(dim=1).tolist()
+    absorbing = TrackBoundary(m, absorbing=True)(t, CostContext(8.0)).sum(dim=1).tolist()
+    assert per_step == [1.0, 1.0]              # the paper's per-step M cannot tell them apart
+    assert absorbing == [3.0, 1.0]             # leaving ends the run: the early exit costs every later step
+    assert default_costs(load_track("circle"), absorbing=True).by_name("track").absorbing
+
+
 def test_state_history_windows_gaps_resends_and_nan():
     h = StateHistory(length=4, dt=0.1)
     ns = lambda k: k * 100_000_000  # noqa: E731
