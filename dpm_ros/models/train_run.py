@@ -32,6 +32,8 @@ def run_training(kind: str, seed: int, data: TrainTestData, cfg: TrainingConfig,
             "torch": str(torch.__version__), "machine": platform.processor() or platform.machine()}
     if hasattr(res.model, "log_tau"):
         meta["steering_tau_s"] = float(res.model.steering_time_constant().detach())
+    if hasattr(res.model, "log_rate"):
+        meta["steering_rate_rad_s"] = float(res.model.steering_rate_limit().detach())
     if hasattr(res.model, "log_sigma"):
         meta["relaxation_length_m"] = [float(v) for v in res.model.relaxation_lengths().detach()]
     save_model(res.model.cpu(), out, meta)

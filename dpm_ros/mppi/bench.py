@@ -172,7 +172,7 @@ def paper_physics(model):
     """The same trunk and weights with the paper's physics layers: one Euler step, kinematic slip, δ_t.
 
     Only for timing: it shows what the SMPPI loop costs with the DPM the paper describes, next to the
-    shipped DPM whose physics (4 sub-steps, transient slip, steering lag) is ≈ 5× the elementwise work.
+    shipped DPM whose physics (4 sub-steps, transient slip, a rate-limited steering actuator) is several times the elementwise work.
     """
     import dataclasses
 
@@ -180,7 +180,7 @@ def paper_physics(model):
 
     cfg = dataclasses.replace(model.config, substeps=1, relaxation=False, steering="command")
     variant = DeepPacejkaModel(cfg)
-    variant.load_state_dict(model.state_dict(), strict=False)      # log_tau / log_sigma are unused
+    variant.load_state_dict(model.state_dict(), strict=False)      # log_tau / log_rate / log_sigma are unused
     return variant.eval()
 
 
