@@ -2,7 +2,10 @@
 
 From a start row k the model is fed its own predicted states and the *recorded* actions for
 ``steps`` periods; the error against the recorded states is taken at every step.  Starts are every
-``stride`` rows where rows k … k+steps are consecutive windows of one episode.
+``stride`` rows where rows k … k+steps are consecutive windows of one episode.  A model with a
+``rollout_step`` (the DPM) is stepped exactly as SMPPI's rollout steps it: the transient slip and
+the steering actuator it ends one step with are carried into the next, not re-filtered from the
+predicted history.
 """
 
 from __future__ import annotations
@@ -42,8 +45,14 @@ def open_loop_errors(model: nn.Module, windows: SplitArrays, steps: int = 30, st
     dev = next(model.parameters()).device
     hist = torch.as_tensor(windows.history[starts], dtype=dtype, device=dev).clone()   # (N, H, 5)
     sq = np.zeros((steps, 3))
+    step = getattr(model, "rollout_step", None)
+    carry = None
     for j in range(1, steps + 1):
-        x_next = hist[:, 0, :3] + model(hist)
+        if step is not None:
+            res, carry = step(hist, carry)
+        else:
+            res = model(hist)
+        x_next = hist[:, 0, :3] + res
         rec = torch.as_tensor(windows.history[starts + j], dtype=dtype, device=dev)  # recorded x, u at k+j
         sq[j - 1] = ((x_next - rec[:, 0, :3]) ** 2).mean(dim=0).double().cpu().numpy()
         newest = torch.cat([x_next, rec[:, 0, 3:]], dim=1)

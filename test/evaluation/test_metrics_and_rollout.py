@@ -69,3 +69,28 @@ def test_open_loop_is_exact_for_the_true_model_and_grows_for_a_wrong_one():
     assert wrong[0, 0] > 0 and wrong[-1, 0] > wrong[0, 0]   # errors compound over the horizon
     with pytest.raises(ValueError, match="consecutive"):
         open_loop_errors(ExactLinear(0.9, 0.1), win, steps=200)
+
+
+def test_open_loop_steps_the_dpm_as_smppi_rollouts_do():
+    """The DPM's carried slip and actuator angle: the evaluation's 3 s error is the planner's."""
+    from dpm_ros.models.defaults import load_default_model
+    from dpm_ros.mppi.rollout import rollout
+
+    model = load_default_model("dpm")[0].double().eval()
+    rng = np.random.default_rng(3)
+    n = 40
+    u = np.stack([0.15 * np.sign(np.sin(np.arange(n) / 3.0)), 8.0 + rng.normal(size=n) * 0.2], 1)
+    x = np.zeros((n, 3))
+    x[:, 0] = 8.0
+    ep = Episode(name="zigzag", t_ns=np.arange(n, dtype=np.int64) * 100_000_000, state=x, action=u)
+    win = all_windows([ep], DatasetSettings())
+    steps = 10
+    err = open_loop_errors(model, win, steps=steps, stride=100)
+    s = int(rollout_starts(win, steps, 100)[0])
+    hist = torch.as_tensor(win.history[s])
+    acts = torch.as_tensor(np.stack([win.history[s + j, 0, 3:] for j in range(steps)]))[None]
+    with torch.no_grad():
+        tr = rollout(model, hist, torch.zeros(3, dtype=torch.float64), acts, 0.1)
+    pred = torch.stack((tr.vx, tr.vy, tr.r), -1)[0].numpy()
+    truth = np.stack([win.history[s + j, 0, :3] for j in range(1, steps + 1)])
+    np.testing.assert_allclose(err, np.abs(pred - truth), rtol=1e-9, atol=1e-12)
