@@ -71,11 +71,14 @@ class DeepPacejkaModel(nn.Module):
         """ρ [rad/s] of the rate-limited steering actuator (steering 'rate_limited')."""
         return torch.exp(self.log_rate).clamp(0.05, 20.0)
 
-    def _actuator_step(self, delta: torch.Tensor, cmd: torch.Tensor, h: float) -> torch.Tensor:
-        """δ after ``h`` of δ̇ = clamp((cmd − δ)/τ, ±ρ): the exact first-order move, rate-limited."""
-        move = (cmd - delta) * (1.0 - torch.exp(-h / self.steering_time_constant()))
-        lim = self.steering_rate_limit() * h
-        return delta + torch.maximum(torch.minimum(move, lim), -lim)
+    def _actuator_constants(self, h: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """(1 − e^(−h/τ), ρ·h) of :meth:`_actuator_step` for sub-steps of ``h`` (computed once per call)."""
+        return 1.0 - torch.exp(-h / self.steering_time_constant()), self.steering_rate_limit() * h
+
+    @staticmethod
+    def _actuator_step(delta: torch.Tensor, cmd: torch.Tensor, gain: torch.Tensor, lim: torch.Tensor) -> torch.Tensor:
+        """δ after one sub-step of δ̇ = clamp((cmd − δ)/τ, ±ρ): the exact first-order move, rate-limited."""
+        return delta + torch.clamp((cmd - delta) * gain, -lim, lim)
 
     def _actuator_at_t(self, history: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """Actuator angle at t and its mean over each history interval (oldest first → index j).
@@ -84,14 +87,14 @@ class DeepPacejkaModel(nn.Module):
         ``means[j]`` is the mean angle over [t−j−1, t−j] (command of history step j + 1).
         """
         n = self.config.substeps
-        h = self.config.dt / n
+        gain, lim = self._actuator_constants(self.config.dt / n)
         last = history.shape[1] - 1
         delta = history[:, last, 3]
         means: list[torch.Tensor] = [delta] * last
         for j in range(last - 1, -1, -1):
             cmd, acc = history[:, j + 1, 3], torch.zeros_like(delta)
             for _ in range(n):
-                nxt = self._actuator_step(delta, cmd, h)
+                nxt = self._actuator_step(delta, cmd, gain, lim)
                 acc, delta = acc + 0.5 * (delta + nxt), nxt
             means[j] = acc / n
         return delta, means
@@ -178,6 +181,7 @@ class DeepPacejkaModel(nn.Module):
         actuated = cfg.steering == "rate_limited"
         means = None
         if actuated:
+            gain, lim = self._actuator_constants(h)
             if carry is None:
                 d_act, means = self._actuator_at_t(history)
             else:
@@ -187,7 +191,7 @@ class DeepPacejkaModel(nn.Module):
             a_f, a_r = self._transient_slip_at_t(history, means) if carry is None else carry[:2]
         for i in range(cfg.substeps):
             if actuated:
-                d_next = self._actuator_step(d_act, history[:, 0, 3], h)
+                d_next = self._actuator_step(d_act, history[:, 0, 3], gain, lim)
                 delta, d_act = 0.5 * (d_act + d_next), d_next
             else:
                 delta = self.steering_angle(history, 0, (i + 0.5) / cfg.substeps)
@@ -220,7 +224,7 @@ class DeepPacejkaModel(nn.Module):
             x = history[:, 0]
             if cfg.steering == "rate_limited":
                 d_t = self._actuator_at_t(history)[0]
-                delta = 0.5 * (d_t + self._actuator_step(d_t, history[:, 0, 3], cfg.dt / cfg.substeps))
+                delta = 0.5 * (d_t + self._actuator_step(d_t, history[:, 0, 3], *self._actuator_constants(cfg.dt / cfg.substeps)))
             else:
                 delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)
             a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], delta, veh.lf, veh.lr, cfg.low_speed)
