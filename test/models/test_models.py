@@ -226,6 +226,12 @@ def test_rate_limited_steering_slews_at_the_rate_limit_and_lags_small_steps():
         m.log_rate.fill_(math.log(0.7))
     m(history(8)).pow(2).sum().backward()
     assert m.log_rate.grad.abs() > 0 and m.log_tau.grad.abs() > 0
+    with torch.no_grad():               # the estimator's read-out sees the actuator's angle, not the command
+        lat = m.latent(h)
+        d_mid = 0.5 * (0.14 + 0.14 + min(0.7 * 0.025, (0.3 - 0.14) * (1 - math.exp(-0.025 / tau))))
+        k_f, _ = slip_angles(h[:, 0, 0], h[:, 0, 1], h[:, 0, 2], torch.full((2,), d_mid, dtype=torch.float64),
+                             veh.lf, veh.lr, 1.0)
+        torch.testing.assert_close(lat.alpha_front[0], k_f[0])
     # a rollout carries the actuator angle: step 2 starts where step 1's actuator ended
     with torch.no_grad():
         w = h.clone()
