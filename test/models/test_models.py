@@ -210,7 +210,7 @@ def test_learned_steering_lag_is_a_first_order_actuator():
 def test_rate_limited_steering_slews_at_the_rate_limit_and_lags_small_steps():
     veh = VehicleConstants(mass=2000.0, yaw_inertia=4000.0, lf=1.2, lr=1.6, max_steer_rate=0.7)
     m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=veh, steering="rate_limited", substeps=4)).double()
-    assert float(m.steering_rate_limit()) == pytest.approx(0.7)        # starts at the vehicle's rate
+    assert float(m.steering_rate_limit().detach()) == pytest.approx(0.7)   # starts at the vehicle's rate
     h = torch.zeros(2, 4, 5, dtype=torch.float64)
     h[:, :, 0] = 8.0
     h[0, :3, 3] = 0.3       # a 0.3 rad step commanded two periods before t: slewing at 0.7 rad/s
@@ -219,7 +219,7 @@ def test_rate_limited_steering_slews_at_the_rate_limit_and_lags_small_steps():
         d_t, means = m._actuator_at_t(h)
         assert float(d_t[0]) == pytest.approx(0.14, abs=1e-9)          # 2 periods × 0.07 rad
         assert [float(x) for x in (means[2][0], means[1][0], means[0][0])] == pytest.approx([0.0, 0.035, 0.105])
-        tau = float(m.steering_time_constant())
+        tau = float(m.steering_time_constant().detach())
         assert float(d_t[1]) == pytest.approx(0.01 * (1 - math.exp(-0.2 / tau)), rel=1e-9)
         m.log_rate.fill_(math.log(20.0))                                 # no rate limit: only the lag
         assert float(m._actuator_at_t(h)[0][0]) == pytest.approx(0.3 * (1 - math.exp(-0.2 / tau)), rel=1e-9)
