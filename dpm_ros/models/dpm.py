@@ -64,7 +64,7 @@ class DeepPacejkaModel(nn.Module):
         return torch.exp(self.log_sigma).clamp(0.02, 5.0)
 
     def steering_time_constant(self) -> torch.Tensor:
-        """τ [s] of the first-order steering lag (steering 'learned_lag')."""
+        """τ [s] of the steering actuator's first-order lag (steering 'learned_lag' or 'rate_limited')."""
         return torch.exp(self.log_tau).clamp(1e-3, 1.0)
 
     def steering_rate_limit(self) -> torch.Tensor:
@@ -81,7 +81,7 @@ class DeepPacejkaModel(nn.Module):
         return delta + torch.clamp((cmd - delta) * gain, -lim, lim)
 
     def _actuator_at_t(self, history: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-        """Actuator angle at t and its mean over each history interval (oldest first → index j).
+        """Rate-limited actuator angle at t, and its mean over each history interval.
 
         Run over the history's commands from the oldest one, which it is taken to have reached;
         ``means[j]`` is the mean angle over [t−j−1, t−j] (command of history step j + 1).
@@ -104,6 +104,7 @@ class DeepPacejkaModel(nn.Module):
 
         'command': that command itself (the paper).  'learned_lag': a first-order actuator that was
         at the previous command when the new one came, δ_j + (δ_{j+1} − δ_j)·exp(−frac·dt/τ).
+        ('rate_limited' has a state of its own: :meth:`_actuator_at_t` and the carried angle.)
         """
         delta = history[:, step, 3]
         if self.config.steering == "command" or step + 1 >= history.shape[1]:
