@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from dpm_ros.data.dataset import SplitArrays
+from dpm_ros.mppi.rollout import stepper
 
 
 def rollout_starts(windows: SplitArrays, steps: int, stride: int) -> np.ndarray:
@@ -45,13 +46,10 @@ def open_loop_errors(model: nn.Module, windows: SplitArrays, steps: int = 30, st
     dev = next(model.parameters()).device
     hist = torch.as_tensor(windows.history[starts], dtype=dtype, device=dev).clone()   # (N, H, 5)
     sq = np.zeros((steps, 3))
-    step = getattr(model, "rollout_step", None)
+    step = stepper(model)
     carry = None
     for j in range(1, steps + 1):
-        if step is not None:
-            res, carry = step(hist, carry)
-        else:
-            res = model(hist)
+        res, carry = step(hist, carry)
         x_next = hist[:, 0, :3] + res
         rec = torch.as_tensor(windows.history[starts + j], dtype=dtype, device=dev)  # recorded x, u at k+j
         sq[j - 1] = ((x_next - rec[:, 0, :3]) ** 2).mean(dim=0).double().cpu().numpy()

@@ -169,8 +169,8 @@ class DeepPacejkaModel(nn.Module):
     def _physics(self, history: torch.Tensor, coeffs: torch.Tensor, carry: tuple | None):
         """Sub-stepped Pacejka + bicycle layers; also returns the carry at t + dt.
 
-        ``carry`` — (α_f, α_r) transient slip, plus the actuator angle with steering 'rate_limited'
-        — at t replaces the history filter when given (rollouts carry it from step to step).
+        ``carry`` (:meth:`initial_carry` at t when None) replaces the history filter when given:
+        rollouts pass on what the previous step returned instead of re-filtering predicted states.
         """
         cfg, veh = self.config, self.config.vehicle
         x = history[:, 0]
@@ -180,16 +180,11 @@ class DeepPacejkaModel(nn.Module):
         vx, vy, r = vx0, vy0, r0
         latent = None
         actuated = cfg.steering == "rate_limited"
-        means = None
+        a_f, a_r, d_act = (carry if carry is not None else self.initial_carry(history)) or (None, None, None)
         if actuated:
             gain, lim = self._actuator_constants(h)
-            if carry is None:
-                d_act, means = self._actuator_at_t(history)
-            else:
-                d_act = carry[2]
         if cfg.relaxation:
             sig = self.relaxation_lengths()
-            a_f, a_r = self._transient_slip_at_t(history, means) if carry is None else carry[:2]
         for i in range(cfg.substeps):
             if actuated:
                 d_next = self._actuator_step(d_act, history[:, 0, 3], gain, lim)
@@ -207,24 +202,40 @@ class DeepPacejkaModel(nn.Module):
                 latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
             dvx, dvy, dyaw = bicycle_terms(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
             vx, vy, r = vx + h * dvx, vy + h * dvy, r + h * dyaw
-        carry_next = None
+        a_f_next = a_r_next = None
         if cfg.relaxation:
             k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
-            carry_next = (self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h))
-        if actuated:
-            carry_next = (*(carry_next or (None, None)), d_act)
+            a_f_next, a_r_next = self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h)
+        carry_next = (a_f_next, a_r_next, d_act) if (cfg.relaxation or actuated) else None
         return torch.stack((vx - vx0, vy - vy0, r - r0), dim=0).t(), latent, carry_next
+
+    def initial_carry(self, history: torch.Tensor) -> tuple | None:
+        """What a rollout carries from step to step, at t: (α_f, α_r, δ_actuator), None where unused.
+
+        α_f, α_r: the transient slip filtered over the history (relaxation on); δ_actuator: the
+        rate-limited actuator's angle (steering 'rate_limited').  None when the model carries nothing.
+        ``rollout_step(history, None)`` starts from exactly this.
+        """
+        cfg = self.config
+        if not (cfg.relaxation or cfg.steering == "rate_limited"):
+            return None
+        d_act = means = None
+        if cfg.steering == "rate_limited":
+            d_act, means = self._actuator_at_t(history)
+        a_f, a_r = self._transient_slip_at_t(history, means) if cfg.relaxation else (None, None)
+        return a_f, a_r, d_act
 
     def latent(self, history: torch.Tensor) -> Latent:
         """The latent read-out at x_t only (no bicycle integration): what the estimator needs."""
         cfg, veh = self.config, self.config.vehicle
         coeffs = self.coefficients(self.trunk(self.input_norm(history.reshape(history.shape[0], -1))))
+        carry = self.initial_carry(history)
         if cfg.relaxation:
-            a_f, a_r = self._transient_slip_at_t(history)
+            a_f, a_r = carry[:2]
         else:
             x = history[:, 0]
             if cfg.steering == "rate_limited":
-                d_t = self._actuator_at_t(history)[0]
+                d_t = carry[2]
                 delta = 0.5 * (d_t + self._actuator_step(d_t, history[:, 0, 3], *self._actuator_constants(cfg.dt / cfg.substeps)))
             else:
                 delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)

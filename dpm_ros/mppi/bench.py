@@ -64,32 +64,32 @@ def bench_ours(settings: dict, track, k: int, t: int, iters: int, compile_: bool
     return _time(lambda: ctl.smppi.plan(h, pose, 8.0), iters)
 
 
-PEER_STATE = 26      # 20 history values, pose (px, py, θ), 2 transient slips, the steering actuator angle
+PEER_STATE = 26      # 20 history values, pose (px, py, θ), the DPM's carry (α_f, α_r, δ_actuator)
+_CARRY = slice(23, 26)
 
 
-def _peer_carry(model):
-    """Which carried values the model's ``rollout_step`` uses: (transient slip, actuator angle)."""
-    cfg = model.config
-    return bool(getattr(cfg, "relaxation", False)), getattr(cfg, "steering", "") == "rate_limited"
+def _carried(model, history: torch.Tensor):
+    """The model's carry at t (``DeepPacejkaModel.initial_carry``), or None for a model without one."""
+    initial = getattr(model, "initial_carry", None)
+    return initial(history) if initial is not None else None
 
 
 def peer_dynamics(model, dt: float = 0.1):
     """pytorch_mppi's ``dynamics(state, action)`` doing our rollout's work for one step.
 
-    state (:data:`PEER_STATE` values) = the 20 history values (newest first), the pose (px, py, θ),
-    the DPM's two carried transient slip angles and its carried steering-actuator angle (each zero
-    where the model has none); the model's ``rollout_step`` runs on the history with that carry.
+    state (:data:`PEER_STATE` values) = the 20 history values (newest first), the pose (px, py, θ)
+    and the DPM's carry (zeros where it carries nothing); the model's ``rollout_step`` runs on the
+    history with that carry, as in our rollout.
     """
-    slips, actuated = _peer_carry(model) if hasattr(model, "config") else (False, False)
+    with torch.no_grad():
+        pattern = _carried(model, torch.zeros(1, 4, 5))
+    used = None if pattern is None else [c is not None for c in pattern]
 
     def dynamics(state, action):
         hist = state[:, :20].reshape(-1, 4, 5).clone()
         hist[:, 0, 3:] = action
-        carry = None
-        if actuated:
-            carry = (state[:, 23], state[:, 24], state[:, 25]) if slips else (None, None, state[:, 25])
-        elif slips:
-            carry = (state[:, 23], state[:, 24])
+        cols = state[:, _CARRY]
+        carry = None if used is None else tuple(cols[:, i] if u else None for i, u in enumerate(used))
         res, carry = model.rollout_step(hist, carry)
         x_next = hist[:, 0, :3] + res
         px, py, yaw = state[:, 20], state[:, 21], state[:, 22]
@@ -97,11 +97,11 @@ def peer_dynamics(model, dt: float = 0.1):
         yaw_n = yaw + r * dt
         px_n = px + (vx * torch.cos(yaw_n) - vy * torch.sin(yaw_n)) * dt
         py_n = py + (vx * torch.sin(yaw_n) + vy * torch.cos(yaw_n)) * dt
-        slip = torch.stack(carry[:2], 1) if slips else state[:, 23:25]
-        act = carry[2][:, None] if actuated else state[:, 25:26]
+        if used is not None:
+            cols = torch.stack([c if c is not None else cols[:, i] for i, c in enumerate(carry)], 1)
         newest = torch.cat([x_next, action], dim=1)[:, None]
         hist = torch.cat([newest, hist[:, :3]], dim=1)
-        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1), slip, act], 1)
+        return torch.cat([hist.reshape(-1, 20), torch.stack([px_n, py_n, yaw_n], 1), cols], 1)
 
     return dynamics
 
@@ -111,14 +111,10 @@ def peer_state(model, history: torch.Tensor, pose: torch.Tensor) -> torch.Tensor
     s0 = torch.zeros(PEER_STATE)
     s0[:20] = history.reshape(-1).float()
     s0[20:23] = pose.float()
-    slips, actuated = _peer_carry(model) if hasattr(model, "config") else (False, False)
     with torch.no_grad():
-        window = s0[None, :20].reshape(1, 4, 5)
-        if slips:
-            a_f, a_r = model._transient_slip_at_t(window)
-            s0[23], s0[24] = float(a_f), float(a_r)
-        if actuated:
-            s0[25] = float(model._actuator_at_t(window)[0])
+        for i, c in enumerate(_carried(model, s0[None, :20].reshape(1, 4, 5)) or ()):
+            if c is not None:
+                s0[_CARRY.start + i] = float(c)
     return s0
 
 

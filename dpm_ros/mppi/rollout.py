@@ -30,6 +30,16 @@ class Trajectories(NamedTuple):
         return torch.stack(tuple(self), dim=-1)
 
 
+def stepper(model: Dynamics) -> Callable[[torch.Tensor, object], tuple[torch.Tensor, object]]:
+    """``(window, carry) -> (residual, carry)`` of one prediction step.
+
+    The model's own ``rollout_step`` (the DPM carries transient slip and its actuator angle from
+    step to step), or a plain call for any other dynamics, which carries nothing.
+    """
+    step = getattr(model, "rollout_step", None)
+    return step if step is not None else (lambda window, carry: (model(window), None))
+
+
 def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor,
             dt: float) -> Trajectories:
     """Roll ``actions`` (K, T, 2) out from ``history`` (H, 5) and ``pose`` (px, py, θ).
@@ -45,15 +55,11 @@ def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions:
     buf = torch.empty((t_len + h, 5, k), dtype=actions.dtype, device=actions.device)
     buf[t_len:] = history.to(actions)[:, :, None]
     buf[1:t_len + 1, 3:5] = actions.flip(1).permute(1, 2, 0)    # action i answers the state at t_len − i
-    step = getattr(model, "rollout_step", None)
+    step = stepper(model)
     carry = None
     for i in range(t_len):
         now = t_len - i
-        window = buf[now:now + h].permute(2, 0, 1)
-        if step is not None:
-            res, carry = step(window, carry)
-        else:
-            res = model(window)
+        res, carry = step(buf[now:now + h].permute(2, 0, 1), carry)
         torch.add(buf[now, :3], res.t(), out=buf[now - 1, :3])
     states = buf[:t_len + 1, :3].flip(0).permute(1, 2, 0)         # (3, K, T + 1), x_t first
     vx, vy, r = states[0], states[1], states[2]
