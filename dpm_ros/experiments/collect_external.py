@@ -27,16 +27,31 @@ from dpm_ros.graph.stack import StackSettings, common_params, interface_of, pi_n
 from dpm_ros.paths import config_file
 
 
-def _reset(probe, service: str, timeout: float) -> None:
+def _reset(probe, service: str, timeout: float, attempt: float = 5.0) -> None:
+    """Call the simulator's reset (std_srvs/Trigger), re-sending until it answers or ``timeout``.
+
+    Why re-send: with Fast DDS, ``wait_for_service`` returns once the request channel is matched,
+    but the reply channel may not be yet; the server then logs "failed to send response (timeout)"
+    and the client waits forever (seen in a clean-clone CI run).  A reset is idempotent.
+    """
+    import time
+
     from std_srvs.srv import Trigger
 
     client = probe.create_client(Trigger, service)
     try:
         if not client.wait_for_service(timeout_sec=timeout):
             raise CollectError(f"reset service {service} not available within {timeout:.0f} s")
-        fut = client.call_async(Trigger.Request())
-        if not probe.spin_until(fut.done, timeout) or not fut.result().success:
-            raise CollectError(f"reset service {service} failed: {getattr(fut.result(), 'message', 'no answer')}")
+        deadline = time.monotonic() + timeout
+        while True:
+            fut = client.call_async(Trigger.Request())
+            if probe.spin_until(fut.done, min(attempt, max(0.1, deadline - time.monotonic()))):
+                break
+            client.remove_pending_request(fut)
+            if time.monotonic() >= deadline:
+                raise CollectError(f"reset service {service} failed: no answer within {timeout:.0f} s")
+        if not fut.result().success:
+            raise CollectError(f"reset service {service} failed: {fut.result().message}")
     finally:
         probe.destroy_client(client)
 
