@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from dpm_ros.models.config import STATE_NAMES, ModelConfig
-from dpm_ros.models.physics import bicycle_terms, delta_c_alpha, pacejka, slip_angles
+from dpm_ros.models.physics import bicycle_terms, delta_c_alpha, flow_angles, pacejka, slip_angles
 from dpm_ros.models.trunk import Normalizer, Trunk, columns
 
 COEFFICIENTS = ("Fx", "Bf", "Cf", "Df", "Ef", "Br", "Cr", "Dr", "Er")
@@ -49,6 +49,7 @@ class DeepPacejkaModel(nn.Module):
         self.input_norm = Normalizer(config.input_size)
         self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
         self.trunk = Trunk(config.input_size, config.hidden, len(COEFFICIENTS))
+        self._register_coefficient_map()
         if config.steering in ("learned_lag", "rate_limited"):
             # steering actuator time constant τ = exp(log_tau) [s], starts at 0.05 s (a typical EPS)
             self.log_tau = nn.Parameter(torch.tensor(math.log(0.05)))
@@ -92,11 +93,13 @@ class DeepPacejkaModel(nn.Module):
         delta = history[:, last, 3]
         means: list[torch.Tensor] = [delta] * last
         for j in range(last - 1, -1, -1):
-            cmd, acc = history[:, j + 1, 3], torch.zeros_like(delta)
+            cmd, acc = history[:, j + 1, 3], None
             for _ in range(n):
                 nxt = self._actuator_step(delta, cmd, gain, lim)
-                acc, delta = acc + 0.5 * (delta + nxt), nxt
-            means[j] = acc / n
+                acc = delta + nxt if acc is None else acc + (delta + nxt)
+                delta = nxt
+            # trapezoid mean; the halving is exact, so this equals summing 0.5·(δ + δ') per sub-step
+            means[j] = acc * 0.5 / n
         return delta, means
 
     def steering_angle(self, history: torch.Tensor, step: int = 0, frac: float = 0.5) -> torch.Tensor:
@@ -115,7 +118,16 @@ class DeepPacejkaModel(nn.Module):
     def _relax(self, alpha: torch.Tensor, alpha_kin: torch.Tensor, vx: torch.Tensor, sigma: torch.Tensor,
                dt: float) -> torch.Tensor:
         """Exact step of α̇ = (vx/σ)(α_kin − α) over ``dt`` with α_kin held (stable for any dt)."""
-        a = torch.exp(-torch.clamp(vx, min=self.config.low_speed) * dt / sigma)
+        return self._relax_over(alpha, alpha_kin, self._travel(vx, dt), sigma)
+
+    def _travel(self, vx: torch.Tensor, dt: float) -> torch.Tensor:
+        """−vx·dt [m] (vx floored) of :meth:`_relax`: shared by both axles' filters."""
+        return -torch.clamp(vx, min=self.config.low_speed) * dt
+
+    @staticmethod
+    def _relax_over(alpha: torch.Tensor, alpha_kin: torch.Tensor, travel: torch.Tensor,
+                    sigma: torch.Tensor) -> torch.Tensor:
+        a = torch.exp(travel / sigma)
         return a * alpha + (1.0 - a) * alpha_kin
 
     def _transient_slip_at_t(self, history: torch.Tensor,
@@ -131,35 +143,46 @@ class DeepPacejkaModel(nn.Module):
             angles = self._actuator_at_t(history)[1]
         sig = self.relaxation_lengths()
         last = history.shape[1] - 1
-        x = history[:, last]
-        a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], self.steering_angle(history, last), veh.lf, veh.lr,
-                               cfg.low_speed)
+        vx, vy, r = history[:, :, 0], history[:, :, 1], history[:, :, 2]
+        # each state's flow angles once (a state is the end of one interval and the start of the next)
+        flow = [flow_angles(vx[:, j], vy[:, j], r[:, j], veh.lf, veh.lr, cfg.low_speed) for j in range(last + 1)]
+        a_f, a_r = self.steering_angle(history, last) - flow[last][0], flow[last][1]
         for j in range(last - 1, -1, -1):
             d = self.steering_angle(history, j + 1) if angles is None else angles[j]
-            x0, x1 = history[:, j + 1], history[:, j]
-            k0 = slip_angles(x0[:, 0], x0[:, 1], x0[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
-            k1 = slip_angles(x1[:, 0], x1[:, 1], x1[:, 2], d, veh.lf, veh.lr, cfg.low_speed)
-            vx = 0.5 * (x0[:, 0] + x1[:, 0])
-            a_f = self._relax(a_f, 0.5 * (k0[0] + k1[0]), vx, sig[0], cfg.dt)
-            a_r = self._relax(a_r, 0.5 * (k0[1] + k1[1]), vx, sig[1], cfg.dt)
+            travel = self._travel(0.5 * (vx[:, j + 1] + vx[:, j]), cfg.dt)
+            a_f = self._relax_over(a_f, 0.5 * ((d - flow[j + 1][0]) + (d - flow[j][0])), travel, sig[0])
+            a_r = self._relax_over(a_r, 0.5 * (flow[j + 1][1] + flow[j][1]), travel, sig[1])
         return a_f, a_r
 
     def coefficients(self, z: torch.Tensor) -> torch.Tensor:
-        """Map the last layer z4 (N, 9) to [Fx [N], Bf, Cf, Df, Ef, Br, Cr, Dr, Er]."""
-        cols = []
-        for i, name in enumerate(COEFFICIENTS):
-            key = name if name == "Fx" else name[0]
-            if self.config.physics_guard:
-                lo, hi = RANGES[key]
-                v = lo + (hi - lo) * torch.sigmoid(z[:, i] + _logit_centre(key))
-            else:
-                c, s = CENTRE[key]
-                v = c + s * z[:, i]
-            cols.append(v)
-        out = torch.stack(cols, dim=0).t()     # batch innermost, like z (see Trunk.forward_columns)
-        scale = torch.ones(len(COEFFICIENTS), dtype=out.dtype, device=out.device)
-        scale[0] = self.config.vehicle.mass * self.config.vehicle.gravity
+        """Map the last layer z4 (N, 9) to [Fx [N], Bf, Cf, Df, Ef, Br, Cr, Dr, Er].
+
+        One broadcast expression over all nine columns (its layout follows z's: batch innermost in
+        rollouts, see Trunk.forward_columns); the per-column constants are built once in __init__.
+        """
+        base, span, scale = (b.to(z.dtype) for b in (self.coef_base, self.coef_span, self.coef_scale))
+        if self.config.physics_guard:
+            out = base + span * torch.sigmoid(z + self.coef_offset.to(z.dtype))
+        else:
+            out = base + span * z
         return out * scale
+
+    def _register_coefficient_map(self) -> None:
+        """Per-column constants of :meth:`coefficients` as non-persistent buffers (follow .to(), not saved).
+
+        Kept in float64 and cast to z's dtype where used, so a float64 model gets the exact constants.
+        """
+        keys = [name if name == "Fx" else name[0] for name in COEFFICIENTS]
+        if self.config.physics_guard:
+            base = [RANGES[k][0] for k in keys]
+            span = [RANGES[k][1] - RANGES[k][0] for k in keys]
+        else:
+            base = [CENTRE[k][0] for k in keys]
+            span = [CENTRE[k][1] for k in keys]
+        scale = [self.config.vehicle.mass * self.config.vehicle.gravity] + [1.0] * (len(keys) - 1)
+        for name, values in (("coef_base", base), ("coef_span", span), ("coef_scale", scale),
+                             ("coef_offset", [_logit_centre(k) for k in keys])):
+            self.register_buffer(name, torch.tensor(values, dtype=torch.float64), persistent=False)
 
     def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
         """Residual (N, 3) and latent read-out (at the state x_t) from coefficients (N, 9)."""

@@ -15,10 +15,18 @@ import torch
 def slip_angles(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, delta: torch.Tensor, lf: float,
                 lr: float, low_speed: float) -> tuple[torch.Tensor, torch.Tensor]:
     """Front and rear slip angles [rad]; vx is floored at ``low_speed`` so v → 0 stays finite."""
+    flow_f, alpha_r = flow_angles(vx, vy, r, lf, lr, low_speed)
+    return delta - flow_f, alpha_r
+
+
+def flow_angles(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, lf: float, lr: float,
+                low_speed: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """The parts of :func:`slip_angles` that do not depend on δ: (atan((vy + lf·r)/vx), α_r).
+
+    α_f = δ − the first; a filter that sees one state under several steering angles computes this once.
+    """
     vx_safe = torch.clamp(vx, min=low_speed)
-    alpha_f = delta - torch.atan((vy + lf * r) / vx_safe)
-    alpha_r = -torch.atan((vy - lr * r) / vx_safe)
-    return alpha_f, alpha_r
+    return torch.atan((vy + lf * r) / vx_safe), -torch.atan((vy - lr * r) / vx_safe)
 
 
 def pacejka(alpha: torch.Tensor, b: torch.Tensor, c: torch.Tensor, d: torch.Tensor, e: torch.Tensor,

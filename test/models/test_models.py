@@ -105,6 +105,38 @@ def test_guard_keeps_coefficients_in_range():
     assert b.min() >= 1.0 and b.max() <= 40.0 and d.min() >= 0.02 and d.max() <= 1.6
 
 
+@pytest.mark.parametrize("guard", [True, False])
+def test_coefficient_map_is_the_per_column_formula_in_float64(guard):
+    """The broadcast map equals each coefficient's own range/centre formula, exactly in float64
+    (its constants are kept in float64), and keeps z's batch-innermost layout."""
+    from dpm_ros.models.dpm import CENTRE, RANGES, _logit_centre
+
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, physics_guard=guard)).double()
+    z = (torch.randn(9, 64, dtype=torch.float64) * 3).t()          # (64, 9) view, batch innermost
+    got = m.coefficients(z)
+    for i, name in enumerate(COEFFICIENTS):
+        key = name if name == "Fx" else name[0]
+        if guard:
+            lo, hi = RANGES[key]
+            want = lo + (hi - lo) * torch.sigmoid(z[:, i] + _logit_centre(key))
+        else:
+            want = CENTRE[key][0] + CENTRE[key][1] * z[:, i]
+        if name == "Fx":
+            want = want * (VEH.mass * VEH.gravity)
+        assert torch.equal(got[:, i], want), name
+    assert got.stride(0) == 1
+    assert "coef_base" not in m.state_dict()          # derived constants are not saved
+
+
+def test_flow_angles_are_the_steering_free_part_of_the_slip_angles():
+    from dpm_ros.models.physics import flow_angles
+
+    vx, vy, r, d = (torch.tensor(v) for v in ([8.0, 0.0, 3.0], [0.4, 0.1, -0.2], [0.3, 0.0, -0.5], [0.1, 0.2, -0.3]))
+    flow_f, a_r = flow_angles(vx, vy, r, 1.2, 1.6, 1.0)
+    a_f2, a_r2 = slip_angles(vx, vy, r, d, 1.2, 1.6, 1.0)
+    assert torch.equal(d - flow_f, a_f2) and torch.equal(a_r, a_r2)
+
+
 @pytest.mark.parametrize("kind", ["ffnn", "dpm"])
 def test_save_load_same_outputs(tmp_path, kind):
     m = build_model(ModelConfig(kind=kind, vehicle=VEH, hidden=(32, 32, 32)))
