@@ -11,14 +11,17 @@ import argparse
 from pathlib import Path
 
 
+CONTROLLERS = ("ffnn", "dpm", "dpmr", "oracle")
+
+
 def _floats(t: str) -> list[float]:
     return [float(v) for v in t.split(",") if v.strip()]
 
 
 def _ctrls(t: str) -> list[str]:
     out = [v.strip() for v in t.split(",") if v.strip()]
-    if not out or any(v not in ("ffnn", "dpm", "dpmr") for v in out):
-        raise argparse.ArgumentTypeError(f"controllers are ffnn, dpm, dpmr; got {t!r}")
+    if not out or any(v not in CONTROLLERS for v in out):
+        raise argparse.ArgumentTypeError(f"controllers are {', '.join(CONTROLLERS)}; got {t!r}")
     return out
 
 
@@ -26,7 +29,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="the paper's control experiments (circular track, race track)",
                        description=__doc__)
     p.add_argument("name", choices=("circular", "racetrack"))
-    p.add_argument("--controllers", type=_ctrls, default=None, help="default: ffnn,dpm,dpmr (racetrack: dpm,dpmr)")
+    p.add_argument("--controllers", type=_ctrls, default=None, help="default: ffnn,dpm,dpmr (racetrack: dpm,dpmr); 'oracle' "
+                   "(the upper bound: the DPM with the simulator's tires at the true μ) needs --in-process")
     p.add_argument("--mu", type=_floats, default=None, help="circle friction levels (default 0.65,0.6,0.55,0.5,0.45,0.4)")
     p.add_argument("--laps", type=int, default=10)
     p.add_argument("--track", default="racetrack_790",
@@ -66,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.laps < 1:
         raise ValueError("--laps must be ≥ 1")
+    if "oracle" in (args.controllers or []) and not args.in_process and not args.report_only:
+        raise ValueError("--controllers oracle reads the true road friction: it needs --in-process")
     out = args.out or Path("results") / args.name
     if args.name == "circular":
         ctrls = args.controllers or ["ffnn", "dpm", "dpmr"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -91,7 +92,8 @@ def summarize(log: DriveLog, track: Track, rule: StopRule, seconds_per_step: flo
 
 def run_closed_loop(track: Track, controller: DrivingController, estimator: LatentEstimator | None,
                     laps: int, max_time: float, params=None, gains=None, start_speed: float = 0.0,
-                    progress: bool = False) -> ClosedLoopResult:
+                    progress: bool = False, on_state: Callable[[object], None] | None = None) -> ClosedLoopResult:
+    """``on_state(observation)`` runs before each plan (the oracle's true μ; nothing else reads ground truth)."""
     import time
 
     sim = VehicleSimulator(params, track, control_dt=0.1)
@@ -112,6 +114,8 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
         ns = sec_to_ns(obs.t)
         state, pose = (obs.vx, obs.vy, obs.r), (obs.x, obs.y, as_transmitted(obs.yaw))   # as over odometry
         d_ca = None
+        if on_state is not None:
+            on_state(obs)
         if estimator is not None:
             d_ca = estimator.update(ns, state).delta_c_alpha
         t0 = time.perf_counter()

@@ -21,7 +21,7 @@ G = 9.81
 
 @dataclass(frozen=True)
 class Run:
-    controller: str     # ffnn | dpm | dpmr
+    controller: str     # ffnn | dpm | dpmr | oracle (upper bound, in-process only)
     track: str
     mu: float | None
     laps: int
@@ -30,7 +30,22 @@ class Run:
 def controller_params(kind: str) -> dict:
     """smppi_controller overrides for the paper's three controllers (everything else is shared)."""
     return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
-            "ffnn": {"model": "ffnn", "risk_aware": False}}[kind]
+            "ffnn": {"model": "ffnn", "risk_aware": False}, "oracle": {"model": "dpm", "risk_aware": False}}[kind]
+
+
+def oracle_model(track):
+    """The upper bound's dynamics and its per-step feed: the shipped DPM with the simulator's tires at
+    the true μ under the car (:class:`~dpm_ros.models.true_tires.TrueTireDPM`), and ``on_state``."""
+    from dpm_ros.models.defaults import load_default_model
+    from dpm_ros.models.true_tires import TrueTireDPM
+    from dpm_ros.vehicle import load_vehicle_params
+
+    model = TrueTireDPM.from_dpm(load_default_model("dpm")[0], load_vehicle_params(), mu=track.default_mu)
+
+    def on_state(obs) -> None:
+        model.set_friction(float(track.friction(obs.x, obs.y)))
+
+    return model, on_state
 
 
 def lap_time_budget(track) -> float:
@@ -46,6 +61,9 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
     track = load_track(run.track, mu=run.mu)
     ctrl = {**controller_params(run.controller), **(overrides or {})}
     max_time = run.laps * lap_time_budget(track)
+    if run.controller == "oracle" and not in_process:
+        raise ValueError("the oracle controller reads the true road friction: in-process only "
+                         "(over the graph the controller never receives ground truth)")
     if in_process:
         import torch
 
@@ -59,8 +77,9 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
         est = None
         if ctrl["risk_aware"]:
             est = LatentEstimator(load_default_model("dpm")[0], configured_threshold())
-        return run_closed_loop(track, build_controller(v, track), est, laps=run.laps, max_time=max_time,
-                               progress=progress)
+        model, on_state = oracle_model(track) if run.controller == "oracle" else (None, None)
+        return run_closed_loop(track, build_controller(v, track, model=model), est, laps=run.laps,
+                               max_time=max_time, progress=progress, on_state=on_state)
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
 
     return run_graph_closed_loop(GraphLoopConfig(track=run.track, mu=run.mu, laps=run.laps, max_time=max_time,

@@ -10,11 +10,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpmr": "DPM-R"}
+NAMES = {"ffnn": "FF-NN", "dpm": "DPM", "dpmr": "DPM-R", "oracle": "Oracle (true tires)"}
 
 
 def table(rows: list[dict]) -> list[str]:
-    ctrls = [c for c in ("ffnn", "dpm", "dpmr") if any(r["controller"] == c for r in rows)]
+    ctrls = [c for c in NAMES if any(r["controller"] == c for r in rows)]
     mus = sorted({r["mu"] for r in rows}, key=lambda m: -1.0 if m is None else m, reverse=True)
     head = "| μ | " + " | ".join(f"{NAMES[c]} RMSE [m] | {NAMES[c]} laps | {NAMES[c]} mean v [m/s]" for c in ctrls) + " |"
     lines = [head, "|---|" + "---|---|---|" * len(ctrls)]

@@ -184,6 +184,13 @@ class DeepPacejkaModel(nn.Module):
                              ("coef_offset", [_logit_centre(k) for k in keys])):
             self.register_buffer(name, torch.tensor(values, dtype=torch.float64), persistent=False)
 
+    def lateral_forces(self, a_f: torch.Tensor, a_r: torch.Tensor, fx: torch.Tensor, front: tuple, rear: tuple
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The Pacejka layer: (Fy,f, Fy,r) from the slip angles and each axle's (B, C, D, E) (eq. 2,
+        static axle loads; ``fx`` unused here — a subclass may weigh combined slip with it)."""
+        veh = self.config.vehicle
+        return pacejka(a_f, *front, veh.fz_front), pacejka(a_r, *rear, veh.fz_rear)
+
     def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
         """Residual (N, 3) and latent read-out (at the state x_t) from coefficients (N, 9)."""
         res, latent, _ = self._physics(history, coeffs, None)
@@ -219,8 +226,7 @@ class DeepPacejkaModel(nn.Module):
             elif i > 0:
                 k_f, k_r = slip_angles(vx, vy, r, delta, veh.lf, veh.lr, cfg.low_speed)
                 a_f, a_r = self._relax(a_f, k_f, vx, sig[0], h), self._relax(a_r, k_r, vx, sig[1], h)
-            fy_f = pacejka(a_f, bf, cf, df, ef, veh.fz_front)
-            fy_r = pacejka(a_r, br, cr, dr, er, veh.fz_rear)
+            fy_f, fy_r = self.lateral_forces(a_f, a_r, fx, (bf, cf, df, ef), (br, cr, dr, er))
             if latent is None:
                 latent = self._latent(fy_f, fy_r, fx, a_f, a_r, coeffs)
             dvx, dvy, dyaw = bicycle_terms(vx, vy, r, delta, fx, fy_f, fy_r, veh.mass, veh.yaw_inertia, veh.lf, veh.lr)
@@ -263,8 +269,8 @@ class DeepPacejkaModel(nn.Module):
             else:
                 delta = self.steering_angle(history, 0, 0.5 / cfg.substeps)
             a_f, a_r = slip_angles(x[:, 0], x[:, 1], x[:, 2], delta, veh.lf, veh.lr, cfg.low_speed)
-        fy_f = pacejka(a_f, coeffs[:, 1], coeffs[:, 2], coeffs[:, 3], coeffs[:, 4], veh.fz_front)
-        fy_r = pacejka(a_r, coeffs[:, 5], coeffs[:, 6], coeffs[:, 7], coeffs[:, 8], veh.fz_rear)
+        fy_f, fy_r = self.lateral_forces(a_f, a_r, coeffs[:, 0], (coeffs[:, 1], coeffs[:, 2], coeffs[:, 3], coeffs[:, 4]),
+                                         (coeffs[:, 5], coeffs[:, 6], coeffs[:, 7], coeffs[:, 8]))
         return self._latent(fy_f, fy_r, coeffs[:, 0], a_f, a_r, coeffs)
 
     def rollout_step(self, history: torch.Tensor, carry):

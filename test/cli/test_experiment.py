@@ -23,3 +23,11 @@ def test_circular_experiment_contract(tmp_path):
     assert main(["experiment", "circular", "--report-only", "--out", str(out)]) == 0
     assert (out / "README.md").read_text() == readme
     assert main(["experiment", "circular", "--set", "sample=3", "--out", str(out)]) == 2
+
+
+def test_oracle_controller_needs_in_process(tmp_path, capsys):
+    """The upper bound reads the true μ: over the graph it is refused before anything starts."""
+    assert main(["experiment", "circular", "--controllers", "oracle", "--mu", "0.5", "--laps", "1",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "in-process" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

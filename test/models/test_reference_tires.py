@@ -9,15 +9,16 @@ import torch
 
 from dpm_ros.control import PISpeedController
 from dpm_ros.models import DeepPacejkaModel, ModelConfig, VehicleConstants
-from dpm_ros.models.reference import fit_axle_pacejka
+from dpm_ros.models.physics import pacejka
+from dpm_ros.models.reference import axle_load, true_axle_pacejka
 from dpm_ros.track import load_track
 from dpm_ros.vehicle import VehicleSimulator, load_vehicle_params
 
 
 def test_true_coefficients_reproduce_simulator_lateral_forces():
     params = load_vehicle_params()
-    front = fit_axle_pacejka(params, "front")
-    rear = fit_axle_pacejka(params, "rear")
+    front = true_axle_pacejka(params, "front")
+    rear = true_axle_pacejka(params, "rear")
     # A corner and a slalom at 10 m/s on μ = 1, pure lateral dynamics mostly (constant speed).
     sim = VehicleSimulator(params, load_track("flat_ground"))
     obs = sim.reset(vx=10.0)
@@ -46,13 +47,20 @@ def test_true_coefficients_reproduce_simulator_lateral_forces():
         assert nrmse < 0.08 and r2 > 0.95, f"{axle}: nrmse {nrmse:.3f} r2 {r2:.3f}"
 
 
-def test_fit_matches_cornering_stiffness():
-    """The fitted B·C·D·Fz equals the simulator's cornering stiffness of the axle."""
+def test_true_coefficients_equal_the_magic_formula_at_any_friction():
+    """eq. (2) with the derived B, C, D, E is the simulator's pure-lateral axle curve, at every μ."""
     from dpm_ros.vehicle.tire import magic_formula_np
 
     params = load_vehicle_params()
-    b, c, d, e = fit_axle_pacejka(params, "rear")
-    fz = params.mass * 9.81 * params.lf / params.wheelbase
-    a = 1e-4
-    stiffness = 2 * magic_formula_np(0.0, a, fz / 2, 1.0, params.scalar_array())[1] / a
-    assert abs(b * c * d * fz / stiffness - 1) < 0.05
+    alpha = np.linspace(-0.4, 0.4, 161)
+    for mu in (1.0, 0.65, 0.4, 0.1):
+        for axle in ("front", "rear"):
+            fz = axle_load(params, axle)
+            b, c, d, e = true_axle_pacejka(params, axle, mu)
+            want = 2 * magic_formula_np(0.0, alpha, fz / 2, mu, params.scalar_array())[1]
+            got = pacejka(torch.tensor(alpha, dtype=torch.float64), b, c, d, e, fz).numpy()
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-6, err_msg=f"{axle} μ {mu}")
+            # and B·C·D·Fz is the axle's cornering stiffness
+            a = 1e-5
+            stiffness = 2 * magic_formula_np(0.0, a, fz / 2, mu, params.scalar_array())[1] / a
+            assert abs(b * c * d * fz / stiffness - 1) < 1e-3
