@@ -18,6 +18,7 @@ from dpm_ros.data.dataset import DatasetSettings, SplitArrays, all_windows
 from dpm_ros.data.from_bags import dataset_from_folder, episodes_from_folder
 from dpm_ros.evaluation.metrics import STATES, mean_std, nrmse_r2, rmse_emax
 from dpm_ros.evaluation.rollout import open_loop_errors
+from dpm_ros.evaluation.true_tires import errors_by_friction, friction_bins, true_tire_predictions
 from dpm_ros.models.io import load_model
 
 HORIZON_STEPS = 30          # 3 s at 0.1 s
@@ -130,9 +131,17 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
     open_loop: dict[str, list[np.ndarray]] = {}
     per_seed: dict[str, dict[str, list]] = {k: {"test": [], "validation": []} for k in kinds}
     latent_rows: list[dict] = []
+    bins = friction_bins(val)
+    by_friction: dict[str, list[dict]] = {}
     for m in models:
         te = rmse_emax(predict(m.model, data.test), data.test.target)
-        va = rmse_emax(predict(m.model, val), val.target)
+        pred_val = predict(m.model, val)
+        va = rmse_emax(pred_val, val.target)
+        if bins is not None:
+            by_friction.setdefault(m.label, []).append(errors_by_friction(pred_val, val, bins))
+            if m.kind == "dpm":
+                by_friction.setdefault(f"{m.label}+true_tires", []).append(
+                    errors_by_friction(true_tire_predictions(m.model, val), val, bins))
         per_seed[m.label]["test"].append(te)
         per_seed[m.label]["validation"].append(va)
         ol = open_loop_errors(m.model, val, steps=HORIZON_STEPS)
@@ -167,6 +176,10 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
             r2 = mean_std([r["latent_fy"][axle]["r2"] for r in latent_rows])
             results["latent_fy"][axle] = {"nrmse": n["mean"], "r2": r2["mean"], "nrmse_std": n["std"],
                                           "r2_std": r2["std"]}
+    # validation RMSE on dry / low-friction road, and the DPMs' layers with the true tires (mean over seeds)
+    results["validation_by_friction"] = {
+        lab: {b: {st: float(np.mean([r[b][st]["rmse"] for r in rows])) for st in STATES} for b in rows[0]}
+        for lab, rows in by_friction.items()}
     by_label: dict[str, dict] = {}
     for r in results["models"]:
         if "latent_fy" in r:

@@ -24,6 +24,25 @@ def _table(block: dict) -> list[str]:
     return lines
 
 
+def _friction_table(block: dict) -> list[str]:
+    """Validation RMSE on dry road and on low friction, and each DPM's layers with the true tires."""
+    bins = [b for b in ("dry", "low") if any(b in v for v in block.values())]
+    L = ["### The same drive by road friction, and the DPM's layers with the simulator's tires", "",
+         "Validation RMSE on dry road (μ ≥ 0.99) and on lower friction.  *+ true tires*: the same DPM with its "
+         "learned Pacejka coefficients replaced by the simulator's own tires at each window's true μ (Fx, "
+         "actuator, relaxation kept; `dpm_ros/evaluation/true_tires.py`).  Better than the learned tires: "
+         "the layers can carry the dynamics and the learning falls short; worse: the layers' structure "
+         "(static loads, pure slip, one track) is the limit.", "",
+         "| model | " + " | ".join(f"{s} {b}" for b in bins for s in ("vy", "r")) + " |",
+         "|---|" + "---|" * (2 * len(bins))]
+    for label, by_bin in block.items():
+        base, _, extra = label.partition("+")
+        name = NAMES.get(base, base) + (" + true tires" if extra else "")
+        L.append(f"| {name} | " + " | ".join(f"{by_bin[b][s]:.4f}" if b in by_bin else "" for b in bins
+                                             for s in ("vy", "r")) + " |")
+    return L + [""]
+
+
 def write_readme(results: dict, out_dir: Path) -> Path:
     """Write the README of an estimation result folder; every number comes from ``results``."""
     seeds = sorted({m["seed"] for m in results["models"]})
@@ -43,6 +62,8 @@ def write_readme(results: dict, out_dir: Path) -> Path:
         r = results["ratio_ffnn_over_dpm"]
         L += ["FF-NN RMSE / DPM RMSE (>1: DPM better): " + "; ".join(
             f"{split} " + ", ".join(f"{s} {r[split][s]:.2f}×" for s in STATES) for split in ("test", "validation")), ""]
+    if results.get("validation_by_friction"):
+        L += _friction_table(results["validation_by_friction"])
     if results.get("latent_fy"):
         L += ["## Latent lateral tire forces vs ground truth (validation, Fig. 7)", "",
               "The DPM never saw a force label; nRMSE is the RMSE over the ground truth's range.", "",

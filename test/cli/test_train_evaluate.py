@@ -73,8 +73,13 @@ def test_evaluate_writes_the_result_contract(trained, tmp_path):
         assert set(res["latent_fy"][axle]) >= {"nrmse", "r2"}
     assert res["command"].startswith("dpm-ros evaluate") and res["git"]
     assert set(res["open_loop"]["dpm"]) == {"1s", "2s", "3s"}
+    by_mu = res["validation_by_friction"]
+    assert set(by_mu) == {"ffnn", "dpm", "dpm+true_tires"}
+    assert by_mu["dpm"]["all"]["vy"] == pytest.approx(res["validation"]["dpm"]["vy"]["rmse"])
+    assert by_mu["dpm+true_tires"]["all"]["vy"] != by_mu["dpm"]["all"]["vy"]
     readme = (res_dir / "README.md").read_text()
     assert "Table II" in readme and f"{res['test']['dpm']['vy']['rmse']:.4f}" in readme
+    assert "DPM + true tires" in readme
     for png in ("learning_curves.png", "latent_forces.png", "cornering_stiffness.png", "open_loop.png"):
         assert (res_dir / png).stat().st_size > 10_000
 
