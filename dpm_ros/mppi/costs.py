@@ -121,10 +121,15 @@ class CostFunction:
 
 
 def default_costs(track, device="cpu", dtype=torch.float32, slip_threshold: float = 0.1,
-                  edge_margin: float = 0.0, absorbing: bool = False) -> CostFunction:
-    """Track (+ circle tracking on the circle), Slip, Speed with the paper's weights."""
-    critics: list[Critic] = [TrackBoundary(CostMap(track, edge_margin=edge_margin, device=device, dtype=dtype),
-                                           absorbing=absorbing)]
+                  edge_margin: float = 0.0, absorbing: bool = False, cost_map: CostMap | None = None) -> CostFunction:
+    """Track (+ circle tracking on the circle), Slip, Speed with the paper's weights.
+
+    ``cost_map``: reuse one built for this track and margin (building projects the track over a
+    grid, ≈ 1 s on the race track) instead of building it again.
+    """
+    if cost_map is None:
+        cost_map = CostMap(track, edge_margin=edge_margin, device=device, dtype=dtype)
+    critics: list[Critic] = [TrackBoundary(cost_map, absorbing=absorbing)]
     if track.kind == "circle":
         critics.append(CircleTracking(radius=float(track.radius)))
     critics += [SlipPenalty(threshold=slip_threshold), SpeedTracking()]

@@ -116,11 +116,14 @@ def risk_law(v: dict[str, Any]) -> RiskSpeedLaw:
                         w2=float(v["risk_w2"]), w3=float(v["risk_w3"]))
 
 
-def build_costs(v: dict[str, Any], track, device: str = "cpu"):
+def build_costs(v: dict[str, Any], track, device: str = "cpu", cost_map=None):
+    """The critics from settings ``v``; ``cost_map`` reuses one already built for ``track`` and
+    ``track_margin`` (both read-only in the node, so a run-time change never needs a new one)."""
     from dpm_ros.mppi.costs import default_costs
 
     costs = default_costs(track, device=device, slip_threshold=float(v["slip_threshold"]),
-                          edge_margin=float(v["track_margin"]), absorbing=bool(v["track_absorbing"]))
+                          edge_margin=float(v["track_margin"]), absorbing=bool(v["track_absorbing"]),
+                          cost_map=cost_map)
     for name, key in (("track", "weight_track"), ("circle", "weight_circle"), ("slip", "weight_slip"),
                       ("speed", "weight_speed")):
         try:

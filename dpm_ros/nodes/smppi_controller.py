@@ -211,7 +211,10 @@ class SmppiControllerNode(Node):
 
         self.values = self.params.values()
         with self._core_lock:
-            self.core.smppi.reconfigure(build_costs(self.values, self.track), smppi_config(self.values))
+            # track and track_margin are read-only: the cost map stays, the weights and switches are new
+            cost_map = self.core.smppi.costs.by_name("track").cost_map
+            self.core.smppi.reconfigure(build_costs(self.values, self.track, cost_map=cost_map),
+                                        smppi_config(self.values))
             if self.core.risk is not None:
                 self.core.risk = risk_law(self.values)
             self.core.v_ref_fixed = float(self.values["v_ref"])

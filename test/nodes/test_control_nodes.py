@@ -43,9 +43,14 @@ def test_controller_parameters_validated_at_run_time(make):
                       ("risk_w1", -2.0), ("samples", 64), ("model", "ffnn"), ("v_ref", 100.0)):
         (res,) = node.set_parameters([Parameter(name, value=bad)])
         assert not res.successful and res.reason, (name, bad)
+    cost_map = node.core.smppi.costs.by_name("track").cost_map
     (res,) = node.set_parameters([Parameter("temperature", value=5.0)])
     assert res.successful, res.reason
     assert node.core.smppi.config.temperature == 5.0
+    (res,) = node.set_parameters([Parameter("weight_slip", value=2.0)])
+    assert res.successful, res.reason
+    assert node.core.smppi.costs.by_name("slip").weight == 2.0
+    assert node.core.smppi.costs.by_name("track").cost_map is cost_map      # read-only inputs: not rebuilt
     (res,) = node.set_parameters([Parameter("risk_v_min", value=20.0)])   # above v_ref: refused by the law
     assert not res.successful and "v_min" in res.reason
 
