@@ -74,7 +74,8 @@ class ModelConfig:
 
     ``hidden`` are the widths of the three hidden layers (the paper's four fully connected layers
     are three hidden + the output layer).  ``physics_guard`` bounds the DPM's Pacejka coefficients
-    to physical ranges; off, they are unbounded affine maps of the last layer.
+    to physical ranges (``coefficient_ranges``, default ``dpm.RANGES``); off, they are unbounded
+    affine maps of the last layer.
     """
 
     kind: str                                  # "ffnn" | "dpm"
@@ -89,6 +90,7 @@ class ModelConfig:
     steering: str = "command"                  # δ in the physics layers: see STEERING_MODES
     substeps: int = 1                          # Euler sub-steps of the bicycle layer over dt (paper: 1)
     relaxation: bool = False                   # transient slip with a learned relaxation length per axle
+    coefficient_ranges: dict | None = None     # physics guard's {B, C, D, E, Fx: [lo, hi]}; None: dpm.RANGES
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -104,6 +106,8 @@ class ModelConfig:
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
         if (self.steering != "command" or self.relaxation) and self.history < 2:
             raise ValueError(f"steering {self.steering!r} and relaxation need a history of at least 2 steps")
+        if self.coefficient_ranges is not None:
+            object.__setattr__(self, "coefficient_ranges", _checked_ranges(self.coefficient_ranges))
         for k in ("dt", "low_speed", "c_alpha_threshold", "stiffness_slip_min"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
@@ -124,3 +128,21 @@ class ModelConfig:
         d["vehicle"] = VehicleConstants(**d["vehicle"])
         d["hidden"] = tuple(int(w) for w in d["hidden"])
         return cls(**d)
+
+
+def _checked_ranges(ranges: dict) -> dict[str, list[float]]:
+    """``{B, C, D, E, Fx: [lo, hi]}`` with every key, finite lo < hi, and the unguarded map's centre inside."""
+    from dpm_ros.models.dpm import CENTRE
+
+    if not isinstance(ranges, dict) or set(ranges) != set(CENTRE):
+        raise ValueError(f"coefficient_ranges needs exactly the keys {sorted(CENTRE)}, got {ranges!r}")
+    out = {}
+    for key, pair in ranges.items():
+        try:
+            lo, hi = (float(v) for v in pair)
+        except (TypeError, ValueError):
+            raise ValueError(f"coefficient_ranges[{key!r}] must be [lo, hi], got {pair!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < CENTRE[key][0] < hi):
+            raise ValueError(f"coefficient_ranges[{key!r}] = {pair!r}: need finite lo < {CENTRE[key][0]} < hi")
+        out[key] = [lo, hi]
+    return out

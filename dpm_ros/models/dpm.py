@@ -167,21 +167,26 @@ class DeepPacejkaModel(nn.Module):
             out = base + span * z
         return out * scale
 
+    def coefficient_ranges(self) -> dict:
+        """The physics guard's [lo, hi] per coefficient kind (the model's own, or the default RANGES)."""
+        return self.config.coefficient_ranges or RANGES
+
     def _register_coefficient_map(self) -> None:
         """Per-column constants of :meth:`coefficients` as non-persistent buffers (follow .to(), not saved).
 
         Kept in float64 and cast to z's dtype where used, so a float64 model gets the exact constants.
         """
         keys = [name if name == "Fx" else name[0] for name in COEFFICIENTS]
+        ranges = self.coefficient_ranges()
         if self.config.physics_guard:
-            base = [RANGES[k][0] for k in keys]
-            span = [RANGES[k][1] - RANGES[k][0] for k in keys]
+            base = [ranges[k][0] for k in keys]
+            span = [ranges[k][1] - ranges[k][0] for k in keys]
         else:
             base = [CENTRE[k][0] for k in keys]
             span = [CENTRE[k][1] for k in keys]
         scale = [self.config.vehicle.mass * self.config.vehicle.gravity] + [1.0] * (len(keys) - 1)
         for name, values in (("coef_base", base), ("coef_span", span), ("coef_scale", scale),
-                             ("coef_offset", [_logit_centre(k) for k in keys])):
+                             ("coef_offset", [_logit_centre(k, ranges) for k in keys])):
             self.register_buffer(name, torch.tensor(values, dtype=torch.float64), persistent=False)
 
     def lateral_forces(self, a_f: torch.Tensor, a_r: torch.Tensor, fx: torch.Tensor, front: tuple, rear: tuple
@@ -300,11 +305,9 @@ class DeepPacejkaModel(nn.Module):
         return self.forward_latent(history)[0]
 
 
-def _logit_centre(key: str) -> float:
+def _logit_centre(key: str, ranges: dict | None = None) -> float:
     """Offset so that z = 0 maps to the same centre with the guard on as off."""
-    import math
-
-    lo, hi = RANGES[key]
+    lo, hi = (ranges or RANGES)[key]
     c = CENTRE[key][0]
     p = min(max((c - lo) / (hi - lo), 1e-6), 1 - 1e-6)
     return math.log(p / (1 - p))

@@ -12,7 +12,8 @@ from dpm_ros.data.dataset import DatasetSettings
 from dpm_ros.models.config import ModelConfig, VehicleConstants
 from dpm_ros.models.training import TrainSettings
 
-DPM_ONLY = ("physics_guard", "steering", "substeps", "relaxation", "low_speed", "c_alpha_threshold")
+DPM_ONLY = ("physics_guard", "steering", "substeps", "relaxation", "low_speed", "c_alpha_threshold",
+            "coefficient_ranges")
 
 
 @dataclass(frozen=True)

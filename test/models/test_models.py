@@ -317,3 +317,25 @@ def test_latent_only_path_equals_the_forward_read_out(kw):
     fast = m.latent(h)
     for a, b in zip(full, fast):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_custom_coefficient_ranges_bound_the_guard_and_are_saved(tmp_path):
+    from dpm_ros.models import load_model, save_model
+
+    ranges = {"Fx": [-1.5, 1.5], "B": [2.0, 20.0], "C": [1.0, 2.0], "D": [0.05, 1.4], "E": [-3.0, 0.5]}
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, coefficient_ranges=ranges)).double()
+    c = m.coefficients(torch.randn(2000, 9, dtype=torch.float64) * 50)
+    for i, name in enumerate(COEFFICIENTS[1:], start=1):
+        lo, hi = ranges[name[0]]
+        assert lo <= c[:, i].min() and c[:, i].max() <= hi, name
+    # z = 0 still maps to the centre, as with the default ranges
+    c0 = m.coefficients(torch.zeros(1, 9, dtype=torch.float64))[0]
+    torch.testing.assert_close(c0[1:5], torch.tensor([10.0, 1.3, 0.8, -0.5], dtype=torch.float64))
+    save_model(m.float(), tmp_path / "m.pt")
+    back, _ = load_model(tmp_path / "m.pt")
+    assert back.config.coefficient_ranges == ranges
+    assert DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH)).coefficient_ranges()["B"] == (1.0, 40.0)
+    for bad in ({"B": [2, 20]}, {**ranges, "B": [11.0, 20.0]}, {**ranges, "C": [2.0, 1.0]},
+                {**ranges, "D": [0.05, float("nan")]}, {**ranges, "E": "wide"}):
+        with pytest.raises(ValueError, match="coefficient_ranges"):
+            ModelConfig(kind="dpm", vehicle=VEH, coefficient_ranges=bad)
