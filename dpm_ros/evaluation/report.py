@@ -29,7 +29,7 @@ def _friction_table(block: dict) -> list[str]:
     bins = [b for b in ("dry", "low") if any(b in v for v in block.values())]
     L = ["### The same drive by road friction, and the DPM's layers with the simulator's tires", "",
          "Validation RMSE on dry road (μ ≥ 0.99) and on lower friction.  *+ true tires*: the same DPM with its "
-         "learned Pacejka coefficients replaced by the simulator's own tires at each window's true μ (Fx, "
+         "learned Pacejka coefficients replaced by the simulator's own tires at each window's true μ (the lowest under its wheels; Fx, "
          "actuator, relaxation kept; `dpm_ros/evaluation/true_tires.py`).  Better than the learned tires: "
          "the layers can carry the dynamics and the learning falls short; worse: the layers' structure "
          "(static loads, pure slip, one track) is the limit.", "",

@@ -1,7 +1,8 @@
 """Is the DPM's error in its physics layers or in its learned tires?  The same layers with the true tires.
 
-For every DPM, the same model with the simulator's own tires at each window's true μ
-(:class:`~dpm_ros.models.true_tires.TrueTireDPM`: learned Fx, actuator and relaxation kept) is
+For every DPM, the same model with the simulator's own tires at each window's true μ (the lowest
+under its wheels; :class:`~dpm_ros.models.true_tires.TrueTireDPM`: learned Fx, actuator and
+relaxation kept) is
 scored next to it on the validation drive, on dry road (μ ≥ 0.99) and on low friction separately.
 Where the true tires do better than the learned ones, the layers can carry the dynamics and the
 learning falls short; where they do worse, the layers' structure (static loads, pure slip, one
