@@ -2,8 +2,8 @@
 
 For every DPM, the same model with the simulator's own tires at each window's true μ (the lowest
 under its wheels; :class:`~dpm_ros.models.true_tires.TrueTireDPM`: learned Fx, actuator and
-relaxation kept) is
-scored next to it on the validation drive, on dry road (μ ≥ 0.99) and on low friction separately.
+relaxation kept) is scored next to it on the validation drive, on dry road (μ ≥ 0.99) and on low
+friction separately.
 Where the true tires do better than the learned ones, the layers can carry the dynamics and the
 learning falls short; where they do worse, the layers' structure (static loads, pure slip, one
 track) is the limit.  Needs the simulator's ground truth μ and assumes the shipped vehicle file.
