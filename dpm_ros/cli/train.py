@@ -41,6 +41,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steering", choices=("command", "learned_lag", "rate_limited"), default=None, help="DPM: δ of the physics layers")
     p.add_argument("--substeps", type=int, default=None, help="DPM: Euler sub-steps of the bicycle layer")
     p.add_argument("--relaxation", choices=("on", "off"), default=None, help="DPM: transient tire slip")
+    p.add_argument("--tire-model", choices=("free", "friction_scaled"), default=None,
+                   help="DPM: per-sample B, C, D, E (free, the paper) or a friction level on one learned curve")
     p.add_argument("--label", default=None,
                    help="name of this variant in file names and results (default: the model kind)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
@@ -62,6 +64,8 @@ def _apply_overrides(cfg, args):
         dpm["substeps"] = args.substeps
     if args.relaxation is not None:
         dpm["relaxation"] = args.relaxation == "on"
+    if args.tire_model:
+        dpm["tire_model"] = args.tire_model
     if args.epochs is not None:
         train = replace(train, epochs=args.epochs)
     return replace(cfg, model=model, dpm=dpm, train=train)

@@ -10,6 +10,7 @@ STATE_NAMES = ("vx", "vy", "r")
 ACTION_NAMES = ("delta", "v_des")
 FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
 STEERING_MODES = ("command", "learned_lag", "rate_limited")
+TIRE_MODELS = ("free", "friction_scaled")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,14 @@ class ModelConfig:
     are three hidden + the output layer).  ``physics_guard`` bounds the DPM's Pacejka coefficients
     to physical ranges (``coefficient_ranges``, default ``dpm.RANGES``); off, they are unbounded
     affine maps of the last layer.
+
+    ``tire_model`` ``"free"`` (the paper): every sample gets its own B, C, D, E per axle.
+    ``"friction_scaled"``: the sample's freedom per axle is a friction level μ̂ (read from the D
+    output); C, E, the dry cornering stiffness K = B·C·D at μ̂ = 1 and its friction sensitivity s
+    are learned constants per axle, and B = K·(1 − s(1 − μ̂))/(C·μ̂) as in the Magic Formula's
+    stiffness law.  The force then has to follow the slip along one learned curve shape; with free
+    coefficients the network was seen to carry the force level in D and bend the curve early
+    (results/estimation/NOTES.md).
     """
 
     kind: str                                  # "ffnn" | "dpm"
@@ -91,6 +100,7 @@ class ModelConfig:
     substeps: int = 1                          # Euler sub-steps of the bicycle layer over dt (paper: 1)
     relaxation: bool = False                   # transient slip with a learned relaxation length per axle
     coefficient_ranges: dict | None = None     # physics guard's {B, C, D, E, Fx: [lo, hi]}; None: dpm.RANGES
+    tire_model: str = "free"                   # see TIRE_MODELS and DeepPacejkaModel.coefficients
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -102,6 +112,8 @@ class ModelConfig:
             raise ValueError(f"hidden widths must be positive integers, got {self.hidden!r}")
         if self.steering not in STEERING_MODES:
             raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
+        if self.tire_model not in TIRE_MODELS:
+            raise ValueError(f"tire_model must be one of {TIRE_MODELS}, got {self.tire_model!r}")
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
         if (self.steering != "command" or self.relaxation) and self.history < 2:

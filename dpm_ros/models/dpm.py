@@ -56,6 +56,13 @@ class DeepPacejkaModel(nn.Module):
         if config.steering == "rate_limited":
             # actuator rate limit ρ = exp(log_rate) [rad/s], starts at the vehicle file's (1 rad/s if absent)
             self.log_rate = nn.Parameter(torch.tensor(math.log(config.vehicle.max_steer_rate or 1.0)))
+        if config.tire_model == "friction_scaled":
+            # per axle (front, rear): C ∈ (1, 2), E ∈ (−3, 0.5), K = B·C·D at μ̂ = 1, s ∈ (0, 1); start at
+            # the unguarded centre's curve (B 10, C 1.3, D 1, E −0.5) and s = 0.5
+            self.shape_c = nn.Parameter(torch.full((2,), math.log(0.3 / 0.7)))
+            self.shape_e = nn.Parameter(torch.full((2,), math.log(2.5 / 1.0)))
+            self.log_dry_stiffness = nn.Parameter(torch.full((2,), math.log(13.0)))
+            self.stiffness_sensitivity = nn.Parameter(torch.zeros(2))
         if config.relaxation:
             # relaxation lengths σ_f, σ_r [m] = exp(log_sigma), start at 0.5 m (passenger tire)
             self.log_sigma = nn.Parameter(torch.full((2,), math.log(0.5)))
@@ -165,7 +172,25 @@ class DeepPacejkaModel(nn.Module):
             out = base + span * torch.sigmoid(z + self.coef_offset.to(z.dtype))
         else:
             out = base + span * z
-        return out * scale
+        out = out * scale
+        return out if self.config.tire_model == "free" else self._friction_scaled(out)
+
+    def tire_shape(self) -> dict[str, torch.Tensor]:
+        """tire_model 'friction_scaled': the learned per-axle (front, rear) C, E, K and s."""
+        return {"C": 1.0 + torch.sigmoid(self.shape_c), "E": -3.0 + 3.5 * torch.sigmoid(self.shape_e),
+                "K": torch.exp(self.log_dry_stiffness), "s": torch.sigmoid(self.stiffness_sensitivity)}
+
+    def _friction_scaled(self, out: torch.Tensor) -> torch.Tensor:
+        """[Fx, Bf, Cf, Df, Ef, Br, ...] from Fx and μ̂ = D per axle and the learned curve shape."""
+        shape = self.tire_shape()
+        mu = torch.clamp(out[:, [3, 7]].t(), min=1e-3)               # (2, N): μ̂_f, μ̂_r
+        c, e = shape["C"][:, None], shape["E"][:, None]
+        b = shape["K"][:, None] * (1.0 - shape["s"][:, None] * (1.0 - mu)) / (c * mu)
+        cols = [out[:, 0]]
+        for axle in (0, 1):
+            n = mu.shape[1]
+            cols += [b[axle], c[axle].expand(n), mu[axle], e[axle].expand(n)]
+        return torch.stack(cols, dim=0).t()
 
     def coefficient_ranges(self) -> dict:
         """The physics guard's [lo, hi] per coefficient kind (the model's own, or the default RANGES)."""

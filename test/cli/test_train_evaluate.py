@@ -44,6 +44,9 @@ def test_train_a_labelled_variant(tmp_path):
                  "--cache-dir", ""]) == 0
     model, meta = load_model(tmp_path / "dpm_paper_seed0.pt")
     assert meta["label"] == "dpm_paper" and not model.config.relaxation and model.config.substeps == 1
+    assert main(["train", "--model", "dpm", "--label", "dpm_fs", "--tire-model", "friction_scaled", "--data", str(SAMPLE),
+                 "--out", str(tmp_path), "--epochs", "1", "--cache-dir", ""]) == 0
+    assert load_model(tmp_path / "dpm_fs_seed0.pt")[0].config.tire_model == "friction_scaled"
     assert main(["train", "--model", "ffnn,dpm", "--label", "x", "--data", str(SAMPLE), "--out", str(tmp_path)]) == 2
 
 

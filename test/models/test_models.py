@@ -339,3 +339,33 @@ def test_custom_coefficient_ranges_bound_the_guard_and_are_saved(tmp_path):
                 {**ranges, "D": [0.05, float("nan")]}, {**ranges, "E": "wide"}):
         with pytest.raises(ValueError, match="coefficient_ranges"):
             ModelConfig(kind="dpm", vehicle=VEH, coefficient_ranges=bad)
+
+
+def test_friction_scaled_tires_follow_one_learned_curve_per_axle(tmp_path):
+    """tire_model 'friction_scaled': per sample only μ̂ per axle; B from the stiffness law, C, E shared."""
+    from dpm_ros.models import load_model, save_model
+
+    m = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH, tire_model="friction_scaled")).double()
+    z = torch.randn(50, 9, dtype=torch.float64) * 2
+    c = m.coefficients(z)
+    free = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=VEH)).double().coefficients(z)
+    shape = m.tire_shape()
+    torch.testing.assert_close(c[:, [0, 3, 7]], free[:, [0, 3, 7]])          # Fx and μ̂ = D as the guard maps them
+    for axle, (ib, ic, idd, ie) in enumerate(((1, 2, 3, 4), (5, 6, 7, 8))):
+        mu = c[:, idd]
+        want_b = shape["K"][axle] * (1 - shape["s"][axle] * (1 - mu)) / (shape["C"][axle] * mu)
+        torch.testing.assert_close(c[:, ib], want_b)
+        assert torch.all(c[:, ic] == shape["C"][axle]) and torch.all(c[:, ie] == shape["E"][axle])
+    # B·C·D at μ̂ = 1 is the learned dry stiffness K
+    h = history(16)
+    m(h).pow(2).sum().backward()
+    for name in ("shape_c", "shape_e", "log_dry_stiffness", "stiffness_sensitivity"):
+        g = getattr(m, name).grad
+        assert g is not None and torch.isfinite(g).all() and g.abs().sum() > 0, name
+    save_model(m.float(), tmp_path / "fs.pt")
+    back, _ = load_model(tmp_path / "fs.pt")
+    assert back.config.tire_model == "friction_scaled"
+    with torch.no_grad():
+        torch.testing.assert_close(back(h.float()), m.float()(h.float()))
+    with pytest.raises(ValueError, match="tire_model"):
+        ModelConfig(kind="dpm", vehicle=VEH, tire_model="magic")
