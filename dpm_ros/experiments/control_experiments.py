@@ -68,22 +68,23 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
         import torch
 
         from dpm_ros.experiments.closed_loop import run_closed_loop
-        from dpm_ros.models.defaults import load_default_model
+        from dpm_ros.models.defaults import resolve_model
         from dpm_ros.models.latent_estimator import LatentEstimator, configured_threshold
         from dpm_ros.mppi.settings import build_controller, load_controller_settings
 
         torch.set_num_threads(1)
         v = load_controller_settings(overrides={**ctrl, "track": run.track})
         est = None
-        if ctrl["risk_aware"]:
-            est = LatentEstimator(load_default_model("dpm")[0], configured_threshold())
+        if ctrl["risk_aware"]:                 # DPM-R's estimator runs the controller's own DPM
+            est = LatentEstimator(resolve_model(str(v["model"]))[0], configured_threshold())
         model, on_state = oracle_model(track) if run.controller == "oracle" else (None, None)
         return run_closed_loop(track, build_controller(v, track, model=model), est, laps=run.laps,
                                max_time=max_time, progress=progress, on_state=on_state)
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
 
     return run_graph_closed_loop(GraphLoopConfig(track=run.track, mu=run.mu, laps=run.laps, max_time=max_time,
-                                                 controller=ctrl, estimator={} if ctrl["risk_aware"] else None,
+                                                 controller=ctrl,
+                                                 estimator={"model": str(ctrl.get("model", "dpm"))} if ctrl["risk_aware"] else None,
                                                  log_dir=log_dir), progress=progress)
 
 
