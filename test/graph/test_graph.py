@@ -202,8 +202,14 @@ def check_reset_service(mon: GraphMonitor) -> None:
     assert mon.spin_until(client.service_is_ready, timeout=START_TIMEOUT)
     assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].x > 0.5, timeout=RUN_TIMEOUT)
     before = mon.odom[-1].t_ns
-    future = client.call_async(Trigger.Request())
-    assert mon.spin_until(future.done, timeout=10.0)
+    # re-sent like collect_external's reset: Fast DDS may match the request channel before the
+    # reply channel, and then the first answer is lost ("failed to send response"); reset is idempotent
+    for _ in range(3):
+        future = client.call_async(Trigger.Request())
+        if mon.spin_until(future.done, timeout=5.0):
+            break
+        client.remove_pending_request(future)
+    assert future.done(), "reset service did not answer in 3 tries"
     assert future.result().success, future.result().message
     assert mon.spin_until(lambda: mon.odom[-1].t_ns > before and mon.odom[-1].x < 0.5, timeout=10.0)
     stamps = [r.t_ns for r in unique_by_stamp(mon.odom)]
