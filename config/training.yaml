@@ -23,6 +23,8 @@ dpm:
   physics_guard: true     # coefficients bounded to physical ranges (false: unbounded affine map)
   # coefficient_ranges: {Fx: [-1.5, 1.5], B: [1.0, 40.0], C: [0.5, 2.5], D: [0.02, 1.6], E: [-4.0, 1.0]}
   #                       the guard's [lo, hi] per coefficient (these are the defaults; Fx in m·g)
+  # tire_model: free       # free = per-sample B, C, D, E (the paper); friction_scaled = one learned curve
+  #                       per axle, per sample only a friction level (see ModelConfig; screened, not better)
   steering: rate_limited  # "command" = the paper's δ_t; "learned_lag" = first-order steering actuator, learned τ;
                           # "rate_limited" = rate-limited first-order actuator over the history, learned τ and rate
   substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)
