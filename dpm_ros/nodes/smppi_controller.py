@@ -17,6 +17,9 @@ validated on change; the sampling and cost parameters apply from the next iterat
 from __future__ import annotations
 
 import math
+import os
+import sys
+import threading
 import time
 from collections import OrderedDict
 from typing import Any
@@ -34,6 +37,7 @@ from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, 
 
 NODE_NAME = "smppi_controller"
 BUFFER = 64
+COMPILE_THREAD = "smppi_compile"      # the worker that runs torch.compile at start-up
 #: trigger timer: a plan not ready this fraction of the period after its tick gives way to the fallback
 DEADLINE_FRACTION = 0.8
 
@@ -126,8 +130,6 @@ class SmppiControllerNode(Node):
         self._last: tuple[int, JointState, TwistStamped] | None = None
         self.cycle_s = 0.0
         self.where = where
-        import threading
-
         self.trigger = p["trigger"]
         self.loop = None                     # RealtimeLoop with trigger timer
         self._core_lock = threading.Lock()   # the plan (worker thread) vs parameter changes
@@ -137,10 +139,8 @@ class SmppiControllerNode(Node):
         if p["compile"]:
             # Compile in a worker thread: the node stays responsive (SIGINT) meanwhile, and its topics
             # appear only when it is ready, so a lockstep run never sees the eager warm-up floats.
-            import threading
-
             self._ready = threading.Event()
-            threading.Thread(target=self._compile, daemon=True, name="smppi_compile").start()
+            threading.Thread(target=self._compile, daemon=True, name=COMPILE_THREAD).start()
             from rclpy.clock import Clock, ClockType
 
             # steady clock: with use_sim_time there is no /clock until the simulator runs
@@ -431,7 +431,16 @@ def track_markers(track, frame: str = c.FRAME_MAP) -> MarkerArray:
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(SmppiControllerNode, args, usage=USAGE)
+    rc = c.run_node(SmppiControllerNode, args, usage=USAGE)
+    if any(t.name == COMPILE_THREAD and t.is_alive() for t in threading.enumerate()):
+        # Stopped while torch.compile still runs in its worker thread: the node is already destroyed
+        # and rclpy shut down, but tearing the interpreter down under inductor's compile threads
+        # aborts in C++ ("terminate called without an active exception", exit -6; seen in CI).
+        # Nothing is left to clean up, so leave without interpreter finalization.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    return rc
 
 
 if __name__ == "__main__":
