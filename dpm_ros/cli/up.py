@@ -96,6 +96,12 @@ def run(args: argparse.Namespace) -> int:
         # our simulator starts once the controller is ready (it compiles first): no failsafe braking at t0
         if not probe.wait_for_publishers(timeout=300.0):
             raise RuntimeError(f"the controller did not come up within 300 s; node logs in {args.log_dir}")
+        if settings.record:
+            from dpm_ros.graph.stack import recorded_topics, recorder_follows
+
+            topics = recorded_topics(iface)
+            if not probe.spin_until(lambda: recorder_follows(probe, topics), timeout=60.0):
+                raise RuntimeError(f"the recorder did not subscribe to the running topics within 60 s; logs in {args.log_dir}")
         watched = None
         if settings.external:
             print(f"up: controller ready; waiting for odometry on {iface.topics['odom'].absolute}")

@@ -82,6 +82,21 @@ def recorded_topics(iface: Interface) -> list[str]:
     return ["/clock", *(t.absolute for t in iface.topics.values())]
 
 
+def recorder_follows(node: Any, topics: list[str], recorder: str = "bag_recorder") -> bool:
+    """Has the recorder subscribed to every one of ``topics`` that has a publisher now?
+
+    Asked of the recorder's own subscriptions (other nodes read the same topics), before the first
+    odometry: otherwise a fast lockstep run is over before the recorder's periodic discovery has
+    found, say, the controller's predicted path.
+    """
+    for topic in topics:
+        if node.count_publishers(topic) == 0:
+            continue
+        if not any(i.node_name == recorder for i in node.get_subscriptions_info_by_topic(topic)):
+            return False
+    return True
+
+
 def start_stack(graph: Any, settings: StackSettings, *, recorder_params: dict[str, Any] | None = None) -> dict:
     """Start recorder (optional), PI (unless the sim takes v_des), estimator (DPM-R) and controller.
 
