@@ -33,19 +33,18 @@ def errors_by_friction(pred: np.ndarray, windows: SplitArrays, bins: dict[str, n
     return {name: rmse_emax(pred[mask], windows.target[mask]) for name, mask in bins.items() if mask.any()}
 
 
-def true_tire_predictions(dpm: torch.nn.Module, windows: SplitArrays, params=None, batch: int = 8192) -> np.ndarray:
+def true_tire_predictions(dpm: torch.nn.Module, windows: SplitArrays, params=None) -> np.ndarray:
     """One-step residuals of ``dpm`` with the simulator's tires at each window's true μ (M, 3)."""
+    from dpm_ros.evaluation.estimation import predict
     from dpm_ros.models.true_tires import TrueTireDPM
     from dpm_ros.vehicle import load_vehicle_params
 
     model = TrueTireDPM.from_dpm(dpm, params or load_vehicle_params())
     mu = np.round(np.asarray(windows.truth["mu_min"], dtype=np.float64), 4)
     out = np.zeros(windows.target.shape)
-    with torch.no_grad():
-        for level in np.unique(mu):
-            idx = np.flatnonzero(mu == level)
-            model.set_friction(float(level))
-            for i in range(0, len(idx), batch):
-                part = idx[i:i + batch]
-                out[part] = model(torch.as_tensor(windows.history[part], dtype=torch.float32)).double().numpy()
+    for level in np.unique(mu):
+        idx = np.flatnonzero(mu == level)
+        model.set_friction(float(level))
+        out[idx] = predict(model, SplitArrays(windows.history[idx], windows.target[idx], {},
+                                              windows.episode[idx], windows.row[idx]))
     return out

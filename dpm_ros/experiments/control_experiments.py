@@ -33,14 +33,15 @@ def controller_params(kind: str) -> dict:
             "ffnn": {"model": "ffnn", "risk_aware": False}, "oracle": {"model": "dpm", "risk_aware": False}}[kind]
 
 
-def oracle_model(track):
-    """The upper bound's dynamics and its per-step feed: the shipped DPM with the simulator's tires at
-    the true μ under the car (:class:`~dpm_ros.models.true_tires.TrueTireDPM`), and ``on_state``."""
-    from dpm_ros.models.defaults import load_default_model
+def oracle_model(track, model_spec: str = "dpm"):
+    """The upper bound's dynamics and its per-step feed: the DPM ``model_spec`` (the controller's
+    ``model``: 'dpm' or a file) with the simulator's tires at the true μ under the car
+    (:class:`~dpm_ros.models.true_tires.TrueTireDPM`), and ``on_state``."""
+    from dpm_ros.models.defaults import resolve_model
     from dpm_ros.models.true_tires import TrueTireDPM
     from dpm_ros.vehicle import load_vehicle_params
 
-    model = TrueTireDPM.from_dpm(load_default_model("dpm")[0], load_vehicle_params(), mu=track.default_mu)
+    model = TrueTireDPM.from_dpm(resolve_model(model_spec)[0], load_vehicle_params(), mu=track.default_mu)
 
     def on_state(obs) -> None:
         model.set_friction(float(track.friction(obs.x, obs.y)))
@@ -77,7 +78,7 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
         est = None
         if ctrl["risk_aware"]:                 # DPM-R's estimator runs the controller's own DPM
             est = LatentEstimator(resolve_model(str(v["model"]))[0], configured_threshold())
-        model, on_state = oracle_model(track) if run.controller == "oracle" else (None, None)
+        model, on_state = oracle_model(track, str(v["model"])) if run.controller == "oracle" else (None, None)
         return run_closed_loop(track, build_controller(v, track, model=model), est, laps=run.laps,
                                max_time=max_time, progress=progress, on_state=on_state)
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop

@@ -186,9 +186,8 @@ class DeepPacejkaModel(nn.Module):
         mu = torch.clamp(out[:, [3, 7]].t(), min=1e-3)               # (2, N): μ̂_f, μ̂_r
         c, e = shape["C"][:, None], shape["E"][:, None]
         b = shape["K"][:, None] * (1.0 - shape["s"][:, None] * (1.0 - mu)) / (c * mu)
-        cols = [out[:, 0]]
+        cols, n = [out[:, 0]], mu.shape[1]
         for axle in (0, 1):
-            n = mu.shape[1]
             cols += [b[axle], c[axle].expand(n), mu[axle], e[axle].expand(n)]
         return torch.stack(cols, dim=0).t()
 

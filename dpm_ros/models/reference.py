@@ -8,12 +8,9 @@ predict; the rest — load transfer, relaxation, combined slip, Ackermann — is
 from __future__ import annotations
 
 import numpy as np
-import torch
 
-from dpm_ros.models.physics import pacejka
 from dpm_ros.vehicle import layout as L
 from dpm_ros.vehicle.params import VehicleParams
-from dpm_ros.vehicle.tire import magic_formula_np
 
 
 def axle_load(params: VehicleParams, axle: str) -> float:
@@ -30,10 +27,8 @@ def true_axle_pacejka(params: VehicleParams, axle: str, mu: float = 1.0) -> tupl
     Both wheels at half the static axle load and no longitudinal slip: then the Magic Formula's
     pure-slip curve is eq. (2) exactly, with D per unit axle load (no fit, any μ).
     """
-    p = params.scalar_array()
-    fz = axle_load(params, axle) / 2.0
+    p, fz, dfz = _wheel(params, axle)
     fz0 = p[L.FZ0]
-    dfz = (fz - fz0) / fz0
     lk = 1.0 - p[L.K_MU] * (1.0 - mu)
     c = p[L.PCY1]
     d = (p[L.PDY1] + p[L.PDY2] * dfz) * mu
@@ -45,7 +40,12 @@ def true_axle_pacejka(params: VehicleParams, axle: str, mu: float = 1.0) -> tupl
 
 def axle_longitudinal_peak(params: VehicleParams, axle: str, mu: float = 1.0) -> float:
     """Peak longitudinal force [N] of the axle's two tires at static load (the Magic Formula's Dx)."""
+    p, fz, dfz = _wheel(params, axle)
+    return float(2.0 * (p[L.PDX1] + p[L.PDX2] * dfz) * mu * fz)
+
+
+def _wheel(params: VehicleParams, axle: str) -> tuple[np.ndarray, float, float]:
+    """(MF parameters, one wheel's static load Fz [N], its load change dfz against the nominal load)."""
     p = params.scalar_array()
     fz = axle_load(params, axle) / 2.0
-    dfz = (fz - p[L.FZ0]) / p[L.FZ0]
-    return float(2.0 * (p[L.PDX1] + p[L.PDX2] * dfz) * mu * fz)
+    return p, fz, (fz - p[L.FZ0]) / p[L.FZ0]
