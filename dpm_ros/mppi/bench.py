@@ -194,11 +194,13 @@ def bench_estimator(iters: int = 200) -> float:
     return _time(lambda: est.update(400_000_000, state), iters)
 
 
-def bench_latency(k: int, seconds: float = 20.0, risk: bool = True, threads: int = 1) -> dict:
+def bench_latency(k: int, seconds: float = 60.0, risk: bool = True, threads: int = 1) -> dict:
     """State → command latency over DDS [ms]: odometry received → steering received, in one monitor.
 
     The lockstep graph (simulator, PI, estimator, controller) with the shipped DPM at K samples;
     the latency includes the estimator (DPM-R waits for ΔCα of the same stamp) and one SMPPI plan.
+    ``seconds`` of sim time at 10 Hz: 60 s gives ≈ 600 answers, so the p99 is not just the second
+    largest of a few hundred.
     """
     import numpy as np
 

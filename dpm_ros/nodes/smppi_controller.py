@@ -294,7 +294,10 @@ class SmppiControllerNode(Node):
 
     def _publish_plan(self, ns: int, out, delta_c_alpha: float | None, extra: tuple = ()) -> None:
         stamp = c.ns_to_stamp(ns)
-        self.pub_path.publish(path_msg(stamp, out.plan.trajectory, self.io.frame("map")))
+        # the path is a one-sample rollout of the optimal sequence (≈ 9 ms at K = 2048, T = 30 on this
+        # CPU, per-step dispatch): made only for a subscriber, as in lockstep it delays the next answer
+        if self.pub_path.get_subscription_count() > 0:
+            self.pub_path.publish(path_msg(stamp, out.plan.trajectory, self.io.frame("map")))
         if out.plan.rollouts is not None and int(self.params["publish_rollouts"]):
             self.pub_rollouts.publish(rollout_markers(stamp, out.plan.rollouts, self.io.frame("map")))
         self._publish_diag(ns, "ok", DiagnosticStatus.OK, (

@@ -6,6 +6,7 @@ Built in-process in a private rclpy context; ``compile`` off and a small K keep 
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -92,3 +93,40 @@ def test_controller_answers_repeats_from_cache_ignores_old_and_stops_on_nan(make
     assert len(sent) == 4
     node._on_odom(odom(200_000_000, vx=math.nan))          # non-finite: steer 0, stop
     assert sent[-2:] == [("steer", 200_000_000, 0.0), ("v", 200_000_000, 0.0)]
+
+
+def test_controller_predicts_the_path_only_for_a_subscriber(make):
+    """The path is a rollout of its own (≈ 9 ms at T = 30): without a subscriber it is not made."""
+    from nav_msgs.msg import Odometry, Path
+
+    from dpm_ros.nodes import common as c
+
+    node = make(SmppiControllerNode, **FAST)
+    paths, made = [], []
+    node.pub_path.publish = paths.append
+    predict = node.core.smppi._predictor
+
+    def counting(*args):
+        inner = predict(*args)
+        return lambda: made.append(1) or inner()
+
+    node.core.smppi._predictor = counting
+
+    def odom(ns):
+        m = Odometry()
+        m.header.stamp = c.ns_to_stamp(ns)
+        m.pose.pose.position.x = 20.0
+        m.pose.pose.orientation = c.yaw_to_quaternion(math.pi / 2)
+        m.twist.twist.linear.x = 5.0
+        return m
+
+    node._on_odom(odom(100_000_000))
+    assert paths == [] and made == []
+    sub = node.create_subscription(Path, node.pub_path.topic_name, lambda m: None, 10)
+    deadline = time.monotonic() + 10.0
+    while node.pub_path.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)                                   # waits on the match count, not a guess
+    assert node.pub_path.get_subscription_count() == 1
+    node._on_odom(odom(200_000_000))
+    assert len(paths) == 1 and made == [1] and len(paths[0].poses) == FAST["horizon"]
+    node.destroy_subscription(sub)
