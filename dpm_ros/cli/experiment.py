@@ -64,14 +64,15 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from dpm_ros.experiments import control_report as rep
-    from dpm_ros.experiments.control_experiments import Run, write_results
+    from dpm_ros.experiments.control_experiments import Run, check_mode, write_results
     from dpm_ros.provenance import command_line, git_commit
     from dpm_ros.track import load_track
 
     if args.laps < 1:
         raise ValueError("--laps must be ≥ 1")
-    if "oracle" in (args.controllers or []) and not args.in_process and not args.report_only:
-        raise ValueError("--controllers oracle reads the true road friction: it needs --in-process")
+    if not args.report_only:
+        for name in args.controllers or []:
+            check_mode(name, args.in_process)
     out = args.out or Path("results") / args.name
     if args.name == "circular":
         ctrls = args.controllers or ["ffnn", "dpm", "dpmr"]

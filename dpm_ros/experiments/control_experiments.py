@@ -54,6 +54,13 @@ def lap_time_budget(track) -> float:
     return float(track.length) / 3.0
 
 
+def check_mode(controller: str, in_process: bool) -> None:
+    """Refuse the oracle over the graph: it reads the true road friction, which no node may receive."""
+    if controller == "oracle" and not in_process:
+        raise ValueError("the oracle controller reads the true road friction: in-process only, --in-process "
+                         "(over the graph the controller never receives ground truth)")
+
+
 def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Path | None = None,
           progress: bool = False):
     """One run → :class:`~dpm_ros.experiments.closed_loop.ClosedLoopResult`."""
@@ -62,9 +69,7 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
     track = load_track(run.track, mu=run.mu)
     ctrl = {**controller_params(run.controller), **(overrides or {})}
     max_time = run.laps * lap_time_budget(track)
-    if run.controller == "oracle" and not in_process:
-        raise ValueError("the oracle controller reads the true road friction: in-process only "
-                         "(over the graph the controller never receives ground truth)")
+    check_mode(run.controller, in_process)
     if in_process:
         import torch
 
