@@ -44,6 +44,7 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
     from dpm_ros.graph.env import environment, isolated_ros_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
+    from dpm_ros.graph.stack import recorder_follows
 
     bag = out_dir / ep.name
     env = isolated_ros_env()
@@ -62,7 +63,10 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
         graph.start("maneuver_driver", params_files=[config_file("maneuver_driver.yaml")], params=driver)
 
         def recorder_listens() -> bool:
-            return all(probe.count_subscribers(t) >= 1 for t in COMMAND_TOPICS)
+            # asked of the recorder's own subscriptions: the PI also reads v_des, so a subscriber
+            # count alone can pass before the recorder has found the topic
+            return (all(probe.count_publishers(t) >= 1 for t in COMMAND_TOPICS)
+                    and recorder_follows(probe, list(COMMAND_TOPICS)))
 
         if not probe.spin_until(recorder_listens, timeout):
             raise CollectError(f"{ep.name}: the recorder did not subscribe to the commands; logs in {log_dir}")
