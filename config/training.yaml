@@ -25,6 +25,8 @@ dpm:
   #                       the guard's [lo, hi] per coefficient (these are the defaults; Fx in m·g)
   # tire_model: free       # free = per-sample B, C, D, E (the paper); friction_scaled = one learned curve
   #                       per axle, per sample only a friction level (see ModelConfig; screened, not better)
+  # combined_slip: none    # ellipse = Fy shrinks with each axle's share of Fx, learned D as μ (screened, not better)
+  # load_transfer: false   # true = axle loads move by Fx·h/L (needs chassis.cg_height; screened, not better)
   steering: rate_limited  # "command" = the paper's δ_t; "learned_lag" = first-order steering actuator, learned τ;
                           # "rate_limited" = rate-limited first-order actuator over the history, learned τ and rate
   substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)

@@ -11,6 +11,15 @@ ACTION_NAMES = ("delta", "v_des")
 FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
 STEERING_MODES = ("command", "learned_lag", "rate_limited")
 TIRE_MODELS = ("free", "friction_scaled")
+COMBINED_SLIP = ("none", "ellipse")
+
+
+_OPTIONAL = ("front_load_share", "max_steer_rate", "drive_front_share", "brake_front_share", "cg_height")
+
+
+def _optional(params: Any, key: str) -> float | None:
+    """A vehicle value only some physics options use: None where a vehicle file (chassis + steering only) lacks it."""
+    return float(params.values[key]) if key in params.values else None
 
 
 @dataclass(frozen=True)
@@ -24,15 +33,20 @@ class VehicleConstants:
     gravity: float = 9.81
     front_load_share: float | None = None   # static Fz split; None: from the CoG position, lr / (lf + lr)
     max_steer_rate: float | None = None     # [rad/s] steering actuator rate limit (start value of the learned one)
+    drive_front_share: float | None = None  # front share of drive force (combined_slip "ellipse")
+    brake_front_share: float | None = None  # front share of braking force (combined_slip "ellipse")
+    cg_height: float | None = None          # [m] CoG height (load_transfer)
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
-            if k in ("front_load_share", "max_steer_rate") and v is None:
+            if k in _OPTIONAL and v is None:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
-        if self.front_load_share is not None and not self.front_load_share < 1.0:
-            raise ValueError(f"front_load_share must be in (0, 1), got {self.front_load_share}")
+        for k in ("front_load_share", "drive_front_share", "brake_front_share"):
+            v = getattr(self, k)
+            if v is not None and not v < 1.0:
+                raise ValueError(f"{k} must be in (0, 1), got {v}")
 
     @property
     def front_share(self) -> float:
@@ -50,7 +64,9 @@ class VehicleConstants:
     @classmethod
     def from_vehicle_params(cls, params: Any) -> VehicleConstants:
         return cls(mass=params.mass, yaw_inertia=params.yaw_inertia, lf=params.lf, lr=params.lr,
-                   gravity=float(params["chassis.gravity"]), max_steer_rate=float(params["steering.max_rate"]))
+                   gravity=float(params["chassis.gravity"]), max_steer_rate=float(params["steering.max_rate"]),
+                   drive_front_share=_optional(params, "transmission.awd_front_share"),
+                   brake_front_share=_optional(params, "brakes.front_share"), cg_height=_optional(params, "chassis.cg_height"))
 
 
 @dataclass(frozen=True)
@@ -85,6 +101,11 @@ class ModelConfig:
     stiffness law.  The force then has to follow the slip along one learned curve shape; with free
     coefficients the network was seen to carry the force level in D and bend the curve early
     (results/estimation/NOTES.md).
+
+    ``combined_slip`` ``"ellipse"``: each axle's lateral force is scaled by √(1 − (Fx_axle/(D·Fz))²)
+    (floored), Fx split by the vehicle's drive or brake share and the learned D standing for μ —
+    a tire that transmits drive or brake force has less left to corner with.  ``load_transfer``:
+    the axle loads move by Fx·h/L (CoG height h, wheelbase L) from their static values.
     """
 
     kind: str                                  # "ffnn" | "dpm"
@@ -101,6 +122,8 @@ class ModelConfig:
     relaxation: bool = False                   # transient slip with a learned relaxation length per axle
     coefficient_ranges: dict | None = None     # physics guard's {B, C, D, E, Fx: [lo, hi]}; None: dpm.RANGES
     tire_model: str = "free"                   # see TIRE_MODELS and DeepPacejkaModel.coefficients
+    combined_slip: str = "none"                # "ellipse": Fy shrinks with each axle's share of Fx (see above)
+    load_transfer: bool = False                # axle loads shift with Fx (CoG height) instead of static
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -114,6 +137,9 @@ class ModelConfig:
             raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
         if self.tire_model not in TIRE_MODELS:
             raise ValueError(f"tire_model must be one of {TIRE_MODELS}, got {self.tire_model!r}")
+        if self.combined_slip not in COMBINED_SLIP:
+            raise ValueError(f"combined_slip must be one of {COMBINED_SLIP}, got {self.combined_slip!r}")
+
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
         if (self.steering != "command" or self.relaxation) and self.history < 2:
@@ -124,6 +150,14 @@ class ModelConfig:
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{k} must be > 0, got {v!r}")
+
+    def check_vehicle(self) -> None:
+        """The vehicle values the chosen physics options need (checked when a DPM is built)."""
+        if self.combined_slip == "ellipse" and None in (self.vehicle.drive_front_share, self.vehicle.brake_front_share):
+            raise ValueError("combined_slip 'ellipse' needs the vehicle's drive and brake front shares "
+                             "(transmission.awd_front_share, brakes.front_share in the vehicle file)")
+        if self.load_transfer and self.vehicle.cg_height is None:
+            raise ValueError("load_transfer needs the vehicle's CoG height (chassis.cg_height in the vehicle file)")
 
     @property
     def input_size(self) -> int:

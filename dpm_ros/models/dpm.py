@@ -45,6 +45,7 @@ class DeepPacejkaModel(nn.Module):
         super().__init__()
         if config.kind != "dpm":
             raise ValueError("DeepPacejkaModel needs a config of kind 'dpm'")
+        config.check_vehicle()
         self.config = config
         self.input_norm = Normalizer(config.input_size)
         self.register_buffer("target_std", torch.ones(len(STATE_NAMES)))
@@ -213,12 +214,27 @@ class DeepPacejkaModel(nn.Module):
                              ("coef_offset", [_logit_centre(k, ranges) for k in keys])):
             self.register_buffer(name, torch.tensor(values, dtype=torch.float64), persistent=False)
 
+    def axle_loads(self, fx: torch.Tensor):
+        """(Fz,f, Fz,r) [N]: static floats, or moved by Fx·h/L with ``load_transfer`` (floored at 10 %)."""
+        veh = self.config.vehicle
+        if not self.config.load_transfer:
+            return veh.fz_front, veh.fz_rear
+        shift = fx * (veh.cg_height / (veh.lf + veh.lr))
+        return (torch.clamp(veh.fz_front - shift, min=0.1 * veh.fz_front),
+                torch.clamp(veh.fz_rear + shift, min=0.1 * veh.fz_rear))
+
     def lateral_forces(self, a_f: torch.Tensor, a_r: torch.Tensor, fx: torch.Tensor, front: tuple, rear: tuple
                        ) -> tuple[torch.Tensor, torch.Tensor]:
         """The Pacejka layer: (Fy,f, Fy,r) from the slip angles and each axle's (B, C, D, E) (eq. 2,
-        static axle loads; ``fx`` unused here — a subclass may weigh combined slip with it)."""
-        veh = self.config.vehicle
-        return pacejka(a_f, *front, veh.fz_front), pacejka(a_r, *rear, veh.fz_rear)
+        static axle loads unless ``load_transfer``; ``fx`` weighs ``combined_slip``)."""
+        cfg, veh = self.config, self.config.vehicle
+        fz_f, fz_r = self.axle_loads(fx)
+        fy_f, fy_r = pacejka(a_f, *front, fz_f), pacejka(a_r, *rear, fz_r)
+        if cfg.combined_slip == "ellipse":
+            share = front_force_share(fx, veh.drive_front_share, veh.brake_front_share)
+            fy_f = fy_f * _ellipse(fx * share, front[2] * fz_f)
+            fy_r = fy_r * _ellipse(fx * (1.0 - share), rear[2] * fz_r)
+        return fy_f, fy_r
 
     def physics(self, history: torch.Tensor, coeffs: torch.Tensor) -> tuple[torch.Tensor, Latent]:
         """Residual (N, 3) and latent read-out (at the state x_t) from coefficients (N, 9)."""
@@ -327,6 +343,16 @@ class DeepPacejkaModel(nn.Module):
 
     def forward(self, history: torch.Tensor) -> torch.Tensor:
         return self.forward_latent(history)[0]
+
+
+def front_force_share(fx: torch.Tensor, drive: float, brake: float) -> torch.Tensor:
+    """The front axle's share of ``fx``: ``drive`` where it drives (≥ 0), ``brake`` where it brakes (fx's dtype)."""
+    return torch.where(fx >= 0, fx.new_tensor(drive), fx.new_tensor(brake))
+
+
+def _ellipse(fx_axle: torch.Tensor, peak: torch.Tensor) -> torch.Tensor:
+    """√(1 − (Fx/peak)²), floored at 1 % so the gradient stays finite where an axle is saturated."""
+    return torch.sqrt(torch.clamp(1.0 - (fx_axle / torch.clamp(peak.abs(), min=1.0)) ** 2, min=1e-4))
 
 
 def _logit_centre(key: str, ranges: dict | None = None) -> float:

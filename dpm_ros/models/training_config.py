@@ -13,7 +13,7 @@ from dpm_ros.models.config import ModelConfig, VehicleConstants
 from dpm_ros.models.training import TrainSettings
 
 DPM_ONLY = ("physics_guard", "steering", "substeps", "relaxation", "low_speed", "c_alpha_threshold",
-            "coefficient_ranges", "tire_model")
+            "coefficient_ranges", "tire_model", "combined_slip", "load_transfer")
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ import math
 
 import torch
 
-from dpm_ros.models.dpm import DeepPacejkaModel
+from dpm_ros.models.dpm import DeepPacejkaModel, front_force_share
+from dpm_ros.models.physics import pacejka
 from dpm_ros.models.reference import axle_longitudinal_peak, true_axle_pacejka
 
 MU_RANGE = (0.01, 2.0)           # the track schema's (0, 2], floored
@@ -76,9 +77,10 @@ class TrueTireDPM(DeepPacejkaModel):
 
     def lateral_forces(self, a_f, a_r, fx, front, rear):
         """The true pure-slip forces, reduced by the friction ellipse for each axle's share of ``fx``."""
-        fy_f, fy_r = super().lateral_forces(a_f, a_r, fx, front, rear)
+        fz_f, fz_r = self.axle_loads(fx)          # its own ellipse below replaces a learned model's
+        fy_f, fy_r = pacejka(a_f, *front, fz_f), pacejka(a_r, *rear, fz_r)
         peaks = self.long_peaks.to(fx.dtype)
-        share = torch.where(fx >= 0, self.drive_front_share, self.brake_front_share)
+        share = front_force_share(fx, self.drive_front_share, self.brake_front_share)
         return fy_f * _ellipse(fx * share, peaks[0]), fy_r * _ellipse(fx * (1.0 - share), peaks[1])
 
     def coefficients(self, z: torch.Tensor) -> torch.Tensor:

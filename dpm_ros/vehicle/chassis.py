@@ -19,6 +19,10 @@ from dpm_ros.vehicle.errors import VehicleConfigError
 _REQUIRED = ("chassis.mass", "chassis.yaw_inertia", "chassis.wheelbase", "chassis.cg_to_front_axle",
              "steering.max_angle", "steering.max_rate")
 
+#: optional vehicle-file keys → Chassis fields
+_OPTIONAL = {"chassis.cg_height": "cg_height", "transmission.awd_front_share": "drive_front_share",
+             "brakes.front_share": "brake_front_share"}
+
 
 @dataclass(frozen=True)
 class Chassis:
@@ -31,6 +35,10 @@ class Chassis:
     gravity: float = 9.81
     front_load_share: float | None = None   # static Fz front / total; None: lr / L (CoG position)
     source: str = ""
+    # optional, for the DPM's load transfer / combined-slip options (None where the file lacks them)
+    cg_height: float | None = None          # [m]
+    drive_front_share: float | None = None  # front share of the drive force
+    brake_front_share: float | None = None  # front share of the brake force
 
     def __post_init__(self) -> None:
         for k in ("mass", "yaw_inertia", "wheelbase", "lf", "max_steer", "max_steer_rate", "gravity"):
@@ -56,7 +64,8 @@ class Chassis:
 
         return VehicleConstants(mass=self.mass, yaw_inertia=self.yaw_inertia, lf=self.lf, lr=self.lr,
                                 gravity=self.gravity, front_load_share=self.front_load_share,
-                                max_steer_rate=self.max_steer_rate)
+                                max_steer_rate=self.max_steer_rate, drive_front_share=self.drive_front_share,
+                                brake_front_share=self.brake_front_share, cg_height=self.cg_height)
 
 
 def _value(entry: Any, name: str, path: str) -> float:
@@ -72,7 +81,7 @@ def load_chassis(path: str | Path | None = None) -> Chassis:
 
     path, doc = read_vehicle_yaml(path)
     flat: dict[str, Any] = {}
-    for section in ("chassis", "steering"):
+    for section in ("chassis", "steering", "transmission", "brakes"):
         block = doc.get(section) or {}
         if not isinstance(block, dict):
             raise VehicleConfigError(f"vehicle config {path}: section {section!r} must be a mapping")
@@ -82,12 +91,12 @@ def load_chassis(path: str | Path | None = None) -> Chassis:
     if missing:
         raise VehicleConfigError(f"vehicle config {path}: missing {', '.join(missing)}")
     num = {k: _value(flat[k], k, str(path)) for k in flat if k in _REQUIRED or k in (
-        "chassis.gravity", "chassis.front_load_share")}
+        "chassis.gravity", "chassis.front_load_share", *_OPTIONAL)}
     return Chassis(mass=num["chassis.mass"], yaw_inertia=num["chassis.yaw_inertia"],
                    wheelbase=num["chassis.wheelbase"], lf=num["chassis.cg_to_front_axle"],
                    max_steer=num["steering.max_angle"], max_steer_rate=num["steering.max_rate"],
                    gravity=num.get("chassis.gravity", 9.81), front_load_share=num.get("chassis.front_load_share"),
-                   source=str(path))
+                   source=str(path), **{field: num.get(key) for key, field in _OPTIONAL.items()})
 
 
 def chassis_of(params: Any = None) -> Chassis:
@@ -98,4 +107,5 @@ def chassis_of(params: Any = None) -> Chassis:
         return params
     return Chassis(mass=params.mass, yaw_inertia=params.yaw_inertia, wheelbase=params.wheelbase, lf=params.lf,
                    max_steer=float(params["steering.max_angle"]), max_steer_rate=float(params["steering.max_rate"]),
-                   gravity=float(params["chassis.gravity"]), source=getattr(params, "path", ""))
+                   gravity=float(params["chassis.gravity"]), source=getattr(params, "path", ""),
+                   **{field: float(params.values[key]) for key, field in _OPTIONAL.items() if key in params.values})
