@@ -23,7 +23,8 @@ import yaml
 
 from dpm_ros.driving.campaign import Episode
 from dpm_ros.experiments.collect import CollectError, episode_meta
-from dpm_ros.graph.stack import StackSettings, common_params, interface_of, pi_needed, pi_node_params, recorded_topics
+from dpm_ros.graph.stack import (StackSettings, common_params, interface_of, pi_needed, pi_node_params, recorded_topics,
+                                 recorder_follows)
 from dpm_ros.paths import config_file
 
 
@@ -83,11 +84,8 @@ def record_external_episode(ep: Episode, bag: Path, settings: StackSettings, log
         keys = ("steering_cmd", "v_des")
         if not probe.wait_for_publishers(keys, timeout=timeout):
             raise CollectError(f"{ep.name}: the maneuver driver did not come up; logs in {log_dir}")
-        def recorder_listens() -> bool:
-            return all(any(i.node_name == "bag_recorder" for i in probe.get_subscriptions_info_by_topic(
-                iface.topics[k].absolute)) for k in keys)
-
-        if not probe.spin_until(recorder_listens, timeout):
+        commands = [iface.topics[k].absolute for k in keys]
+        if not probe.spin_until(lambda: recorder_follows(probe, commands), timeout):
             raise CollectError(f"{ep.name}: the recorder did not subscribe to the commands; logs in {log_dir}")
         probe.clear()
         if not probe.wait_for_publishers(("odom",), timeout=timeout):
