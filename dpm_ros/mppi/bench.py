@@ -242,14 +242,17 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
     for dev, k in ((d, k) for d in devices for k in ks):
         ours = bench_ours(settings, track, k, t, iters, compile_, model=fresh(), device=dev)
         paper = bench_ours(settings, track, k, t, iters, compile_, model=paper_physics(model), device=dev)
-        theirs = theirs_eager = None
+        theirs = theirs_eager = theirs_paper = None
         if peer and dev == "cpu":
             theirs = bench_pytorch_mppi(settings, track, fresh(), k, t, iters, compile_)
             theirs_eager = bench_pytorch_mppi(settings, track, fresh(), k, t, max(2, iters // 3), False) if compile_ else theirs
+            # the setting of the reference figures: pytorch_mppi running a paper-physics DPM as given
+            theirs_paper = bench_pytorch_mppi(settings, track, paper_physics(model), k, t, max(2, iters // 3), False)
         bound = mlp_flops(model, k, t) / (rates[dev] * 1e9) * 1000.0
         row = {"K": k, "T": t, "device": dev, "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,
                "ms_pytorch_mppi": theirs, "speedup": (theirs / ours) if theirs else None,
                "ms_pytorch_mppi_eager": theirs_eager, "ms_dpm_ros_paper_physics": paper,
+               "ms_pytorch_mppi_eager_paper_physics": theirs_paper,
                "flop_bound_ms": bound, "percent_of_flop_bound": 100.0 * bound / ours}
         rows.append(row)
         if progress:

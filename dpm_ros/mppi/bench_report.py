@@ -15,13 +15,15 @@ def _ratio(theirs, ours) -> str:
 
 def controller_table(res: dict) -> list[str]:
     L = ["| device | K | T | dpm_ros [ms] | pytorch_mppi, compiled dynamics [ms] | speed-up | pytorch_mppi, eager model [ms] "
-         "| speed-up | dpm_ros, paper-physics DPM [ms] | FLOP bound [ms] | % of bound |",
-         "|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| speed-up | dpm_ros, paper-physics DPM [ms] | pytorch_mppi, eager paper-physics DPM [ms] | speed-up "
+         "| FLOP bound [ms] | % of bound |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in res["rows"]:
         ours, peer, eager = r["ms_dpm_ros"], r.get("ms_pytorch_mppi"), r.get("ms_pytorch_mppi_eager")
+        paper, peer_paper = r.get("ms_dpm_ros_paper_physics"), r.get("ms_pytorch_mppi_eager_paper_physics")
         L.append(f"| {r.get('device', 'cpu')} | {r['K']} | {r['T']} | {_ms(ours)} | {_ms(peer)} | {_ratio(peer, ours)} | {_ms(eager)} | "
-                 f"{_ratio(eager, ours)} | {_ms(r.get('ms_dpm_ros_paper_physics'))} | {_ms(r['flop_bound_ms'])} | "
-                 f"{r['percent_of_flop_bound']:.0f} % |")
+                 f"{_ratio(eager, ours)} | {_ms(paper)} | {_ms(peer_paper)} | {_ratio(peer_paper, paper) if paper else '–'} | "
+                 f"{_ms(r['flop_bound_ms'])} | {r['percent_of_flop_bound']:.0f} % |")
     return L
 
 

@@ -67,6 +67,7 @@ def test_run_bench_rows_have_every_figure():
         assert math.isfinite(row[key]) and row[key] > 0, key
     if peer:
         assert row["ms_pytorch_mppi"] > 0 and row["speedup"] == pytest.approx(row["ms_pytorch_mppi"] / row["ms_dpm_ros"])
+        assert row["ms_pytorch_mppi_eager_paper_physics"] > 0
     assert res["estimator_ms"] > 0 and res["machine"]["gemm_gflops"] > 0
 
 
@@ -74,14 +75,15 @@ def test_report_is_a_table_of_the_measured_figures(tmp_path):
     from dpm_ros.mppi.bench_report import write_controller_report
 
     res = {"rows": [{"device": "cpu", "K": 2048, "T": 30, "ms_dpm_ros": 40.0, "ms_pytorch_mppi": 80.0, "speedup": 2.0,
-                     "ms_pytorch_mppi_eager": 160.0, "ms_dpm_ros_paper_physics": 35.0, "flop_bound_ms": 14.0,
+                     "ms_pytorch_mppi_eager": 160.0, "ms_dpm_ros_paper_physics": 35.0,
+                     "ms_pytorch_mppi_eager_paper_physics": 70.0, "flop_bound_ms": 14.0,
                      "percent_of_flop_bound": 35.0}],
            "estimator_ms": 1.5, "latency": {"K": 2048, "controller_threads": 2, "steps": 190, "p50_ms": 50.0,
                                             "p99_ms": 58.0, "max_ms": 61.0},
            "machine": {"processor": "x86_64", "torch": "2.13.0", "threads": 2, "gemm_gflops": 85.0},
            "command": "dpm-ros bench controller", "git": "abc"}
     text = write_controller_report(res, tmp_path / "README.md", "why it is so").read_text()
-    assert "| cpu | 2048 | 30 | 40.0 | 80.0 | 2.0× | 160.0 | 4.0× | 35.0 | 14.0 | 35 % |" in text
+    assert "| cpu | 2048 | 30 | 40.0 | 80.0 | 2.0× | 160.0 | 4.0× | 35.0 | 70.0 | 2.0× | 14.0 | 35 % |" in text
     assert "p99 58.0 ms" in text and "why it is so" in text and "dpm-ros bench controller" in text
 
 
