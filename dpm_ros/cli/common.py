@@ -25,3 +25,19 @@ def load_track_from_args(args: argparse.Namespace):
     from dpm_ros.track import load_track
 
     return load_track(args.track, mu=args.mu, corner_mu=args.corner_mu)
+
+
+DATASET_CACHE = ".cache/datasets"
+
+
+def add_cache_dir_arg(p: argparse.ArgumentParser) -> None:
+    """``--cache-dir``: the dataset cache keyed by the bag files' hash; '' disables it.
+
+    Kept a string: argparse's ``type=Path`` turns '' into Path('.'), the current folder.
+    """
+    p.add_argument("--cache-dir", default=DATASET_CACHE,
+                   help=f"dataset cache keyed by the bag files' hash (default {DATASET_CACHE}; '' to disable)")
+
+
+def cache_dir_of(args: argparse.Namespace) -> str | None:
+    return args.cache_dir if args.cache_dir else None

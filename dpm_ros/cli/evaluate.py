@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from dpm_ros.cli.common import add_cache_dir_arg, cache_dir_of
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evaluate", help="evaluate trained models (paper Tables II/III, Figs. 6-8)",
@@ -16,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--validation", type=Path, required=True, help="validation bags (e.g. bags/validation)")
     p.add_argument("--out", type=Path, required=True, help="results folder (e.g. results/estimation)")
     p.add_argument("--notes", type=Path, default=None, help="Markdown file appended to the README as 'Notes'")
-    p.add_argument("--cache-dir", type=Path, default=Path(".cache/datasets"), help="dataset cache ('' to disable)")
+    add_cache_dir_arg(p)
     p.set_defaults(func=run)
 
 
@@ -27,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     prov = {"command": command_line(args.argv), "git": git_commit()}
     if args.notes:
         prov["notes"] = args.notes.read_text()
-    cache = str(args.cache_dir) if args.cache_dir and str(args.cache_dir) else None
+    cache = cache_dir_of(args)
     res = evaluate(args.models, args.test, args.validation, args.out, cache_dir=cache, provenance=prov)
     for split in ("test", "validation"):
         for kind, v in res[split].items():

@@ -12,6 +12,8 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from dpm_ros.cli.common import add_cache_dir_arg, cache_dir_of
+
 
 def _ints(text: str) -> list[int]:
     return [int(v) for v in text.split(",") if v.strip()]
@@ -47,8 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="name of this variant in file names and results (default: the model kind)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--cache-dir", type=Path, default=Path(".cache/datasets"),
-                   help="dataset cache keyed by the bag files' hash ('' to disable)")
+    add_cache_dir_arg(p)
     p.set_defaults(func=run)
 
 
@@ -84,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     vehicle = load_chassis(args.vehicle).model_constants()
     for kind in args.model:     # fail on bad settings before the data is read
         cfg.model_config(kind, vehicle)
-    cache = str(args.cache_dir) if args.cache_dir and str(args.cache_dir) else None
+    cache = cache_dir_of(args)
     data = dataset_from_folder(args.data, cfg.dataset, cache_dir=cache, progress=True)
     print(f"train: {len(data.train)} train / {len(data.test)} test samples from {len(data.episode_names)} episodes")
     runs = [(k, s) for k in args.model for s in seeds]

@@ -102,3 +102,17 @@ def test_evaluate_refuses_a_malicious_model_file(tmp_path, capsys):
     err = capsys.readouterr()
     assert "not a safe dpm_ros model file" in err.err and "pwned" not in err.out
     assert torch.get_num_threads() >= 1
+
+
+def test_empty_cache_dir_disables_the_cache(tmp_path, monkeypatch):
+    """``--cache-dir ''`` writes no dataset cache (argparse's Path('') would be the current folder)."""
+    from dpm_ros.cli.common import DATASET_CACHE
+
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "m.pt"
+    assert main(["train", "--model", "ffnn", "--data", str(SAMPLE), "--out", str(out), "--epochs", "1",
+                 "--threads", "1", "--cache-dir", ""]) == 0
+    assert out.is_file() and not list(tmp_path.glob("*.npz")) and not (tmp_path / DATASET_CACHE).exists()
+    assert main(["train", "--model", "ffnn", "--data", str(SAMPLE), "--out", str(tmp_path / "n.pt"), "--epochs", "1",
+                 "--threads", "1"]) == 0
+    assert list((tmp_path / DATASET_CACHE).glob("bags_*.npz"))          # the default caches
