@@ -22,9 +22,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--laps", type=int, default=2, help="laps to drive")
     p.add_argument("--controller", choices=("dpmr", "dpm", "ffnn"), default="dpmr",
                    help="dpmr: DPM + risk-aware v_ref (default); dpm / ffnn: fixed v_ref")
-    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="output folder (replaced)")
+    p.add_argument("--out", type=Path, default=Path("runs/demo"),
+                   help="output folder (a previous demo's output there is replaced; anything else is refused)")
     p.add_argument("--samples", type=int, default=None, help="SMPPI samples K (default: config/smppi_controller.yaml)")
     p.set_defaults(func=run)
+
+
+#: what a demo writes into --out: only a folder holding nothing else is replaced
+OUTPUTS = frozenset({"bag", "logs", "drive.csv", "trajectory.png"})
+
+
+def _clear_previous_output(out: Path) -> None:
+    """Remove a previous demo's output folder; refuse any other existing path (e.g. ``--out .``)."""
+    if not out.exists():
+        return
+    if not out.is_dir() or any(p.name not in OUTPUTS for p in out.iterdir()):
+        raise ValueError(f"--out {out}: exists and holds more than a previous demo's output "
+                         f"({', '.join(sorted(OUTPUTS))}); choose a new or empty folder")
+    shutil.rmtree(out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,8 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.laps < 1:
         raise ValueError("--laps must be at least 1")
-    if args.out.exists():
-        shutil.rmtree(args.out)
+    _clear_previous_output(args.out)
     args.out.mkdir(parents=True)
     ctrl = controller_params(args.controller)
     if args.samples:

@@ -48,3 +48,25 @@ def test_bench_sim_in_process_smoke(tmp_path, capsys):
     assert main(["bench", "sim", "--seconds", "3", "--skip-graph", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["in_process_rt_factor"] > 0
+
+
+def test_demo_replaces_only_its_own_output(tmp_path, capsys, monkeypatch):
+    """``--out`` holding anything but a previous demo's output (``.``, ``''``, a data folder) is refused,
+    before any node starts; a previous demo's output is removed."""
+    from dpm_ros.cli import demo
+
+    keep = tmp_path / "mine"
+    keep.mkdir()
+    (keep / "data.csv").write_text("precious")
+    (keep / "drive.csv").write_text("x")
+    assert main(["demo", "--out", str(keep)]) == 2
+    assert "choose a new or empty folder" in capsys.readouterr().err
+    assert (keep / "data.csv").read_text() == "precious"
+    monkeypatch.chdir(keep)
+    assert main(["demo", "--out", ""]) == 2                 # Path('') is the current folder
+    assert (keep / "data.csv").exists()
+    old = tmp_path / "old_demo"
+    (old / "bag").mkdir(parents=True)
+    (old / "trajectory.png").write_bytes(b"png")
+    demo._clear_previous_output(old)
+    assert not old.exists()
