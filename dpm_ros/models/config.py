@@ -12,9 +12,8 @@ FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
 STEERING_MODES = ("command", "learned_lag", "rate_limited")
 TIRE_MODELS = ("free", "friction_scaled")
 COMBINED_SLIP = ("none", "ellipse")
-
-
 _OPTIONAL = ("front_load_share", "max_steer_rate", "drive_front_share", "brake_front_share", "cg_height")
+_SHARES = ("drive_front_share", "brake_front_share")      # [0, 1]: a rear- or front-driven car is 0 or 1
 
 
 def _optional(params: Any, key: str) -> float | None:
@@ -41,12 +40,13 @@ class VehicleConstants:
         for k, v in asdict(self).items():
             if k in _OPTIONAL and v is None:
                 continue
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if k in _SHARES:
+                if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
+                    raise ValueError(f"vehicle constant {k} must be in [0, 1], got {v!r}")
+            elif not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
-        for k in ("front_load_share", "drive_front_share", "brake_front_share"):
-            v = getattr(self, k)
-            if v is not None and not v < 1.0:
-                raise ValueError(f"{k} must be in (0, 1), got {v}")
+        if self.front_load_share is not None and not self.front_load_share < 1.0:
+            raise ValueError(f"front_load_share must be in (0, 1), got {self.front_load_share}")
 
     @property
     def front_share(self) -> float:
@@ -139,7 +139,6 @@ class ModelConfig:
             raise ValueError(f"tire_model must be one of {TIRE_MODELS}, got {self.tire_model!r}")
         if self.combined_slip not in COMBINED_SLIP:
             raise ValueError(f"combined_slip must be one of {COMBINED_SLIP}, got {self.combined_slip!r}")
-
         if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
             raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
         if (self.steering != "command" or self.relaxation) and self.history < 2:

@@ -77,3 +77,13 @@ def test_vehicle_file_values_reach_the_model_constants():
 
     small = load_chassis(config_file("vehicles/example_car.yaml")).model_constants()   # chassis + steering only
     assert small.cg_height is None and small.drive_front_share is None
+
+
+def test_a_rear_driven_car_has_a_front_drive_share_of_zero():
+    rwd = dataclasses.replace(VEH, drive_front_share=0.0, brake_front_share=1.0)
+    a = torch.tensor([0.05], dtype=torch.float64)
+    fy_f, _ = DeepPacejkaModel(ModelConfig(kind="dpm", vehicle=rwd, combined_slip="ellipse")).double().lateral_forces(
+        a, a, torch.tensor([4000.0], dtype=torch.float64), TIRE, TIRE)
+    assert float(fy_f) == pytest.approx(float(pacejka(a, *TIRE, VEH.fz_front)))       # the front only steers
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        dataclasses.replace(VEH, drive_front_share=1.5)
