@@ -342,7 +342,8 @@ class BagRecorder(Node):
 def main(args: list[str] | None = None) -> int:
     # MessageInfo (reception and source stamps) needs rclpy's classic executor, see the docstring
     os.environ["DPM_ROS_EXECUTOR"] = "single"
-    return c.run_node(BagRecorder, args, usage=USAGE)
+    # no stop watchdog: the stop finalizes the bag (summary, metadata) and must not be cut short
+    return c.run_node(BagRecorder, args, usage=USAGE, hard_stop_s=None)
 
 
 if __name__ == "__main__":

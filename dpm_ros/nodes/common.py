@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -675,6 +676,7 @@ def wants_help(argv: Sequence[str]) -> bool:
 
 
 SPIN_POLL_S = 0.2  # [s wall] longest time a node waits before it notices a stop request
+HARD_STOP_S = 8.0  # [s wall] a node still running this long after SIGINT/SIGTERM leaves (NodeGraph waits 10)
 
 
 class _StopRequest:
@@ -683,11 +685,20 @@ class _StopRequest:
     rclpy's own handlers shut the context down from a separate thread, which races with the executor
     (seen here: a wait that never wakes, and a ``take_message`` failing mid-shutdown with a
     traceback).  Handling the signal on the main thread and shutting down in order avoids both.
+
+    ``hard_stop_s``: a watchdog for a stop that hangs.  The signal also wakes a helper thread
+    (``signal.set_wakeup_fd``; it works while the main thread is blocked in C++, where the Python
+    handler cannot run); if the process still runs that long after the signal, it leaves with
+    ``os._exit(0)`` and a line on stderr.  Seen in CI once: a PI node that had stopped driving never
+    returned from its stop after SIGINT and was killed (-9), failing the run.  None: no watchdog
+    (the bag recorder, whose stop finalizes a bag and must not be cut short).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, hard_stop_s: float | None = None) -> None:
         self.signum: int | None = None
+        self.hard_stop_s = hard_stop_s
         self._previous: dict[int, Any] = {}
+        self._wakeup: tuple[int, int] | None = None
 
     def __call__(self, signum: int, frame: Any) -> None:
         self.signum = signum
@@ -700,6 +711,38 @@ class _StopRequest:
                 self._previous[sig] = signal.signal(sig, self)
             except ValueError:  # not the main thread: leave signals to rclpy
                 return
+        if self.hard_stop_s is not None:
+            self._arm_watchdog()
+
+    def _arm_watchdog(self) -> None:
+        import signal
+        import threading
+
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        try:
+            signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+        except ValueError:
+            os.close(r)
+            os.close(w)
+            return
+        self._wakeup = (r, w)
+        threading.Thread(target=self._watch, args=(r,), daemon=True, name="stop_watchdog").start()
+
+    def _watch(self, fd: int) -> None:
+        try:
+            os.read(fd, 1)                  # blocks until a handled signal arrives, or restore() writes
+        except OSError:
+            return
+        if self._wakeup is not None:
+            time.sleep(self.hard_stop_s)
+        if self._wakeup is None:            # restored: run_node got through its stop in time
+            os.close(fd)
+            return
+        sys.stderr.write(f"dpm_ros: the node did not stop within {self.hard_stop_s:g} s of the signal; "
+                         "leaving without cleanup\n")
+        sys.stderr.flush()
+        os._exit(0)
 
     def restore(self) -> None:
         import signal
@@ -707,6 +750,18 @@ class _StopRequest:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
         self._previous.clear()
+        if self._wakeup is not None:        # disarm: a later signal (in-process callers) must not exit
+            _, w = self._wakeup
+            self._wakeup = None
+            try:
+                signal.set_wakeup_fd(-1)
+            except ValueError:
+                pass
+            try:
+                os.write(w, b"\0")          # wakes a watchdog still waiting for a signal
+            except OSError:
+                pass
+            os.close(w)
 
     @property
     def installed(self) -> bool:
@@ -732,14 +787,15 @@ def make_executor(context: Any = None) -> Any:
 
 
 def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "",
-             prepare: Callable[[], None] | None = None) -> int:
+             prepare: Callable[[], None] | None = None, hard_stop_s: float | None = HARD_STOP_S) -> int:
     """init -> construct -> spin -> destroy -> shutdown; returns the process exit status.
 
     ``prepare`` runs before the node joins the graph (e.g. compiling numba kernels, which can take
     seconds on a fresh install), so a node that is visible is also responsive to SIGINT.
 
     SIGINT/SIGTERM end the spin loop (within ``SPIN_POLL_S``), then the node is destroyed and
-    rclpy shut down: exit status 0, no traceback.  A node that sets ``self.finished`` (an rclpy
+    rclpy shut down: exit status 0, no traceback; a stop that hangs ends ``hard_stop_s`` after the
+    signal (see :class:`_StopRequest`).  A node that sets ``self.finished`` (an rclpy
     Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Refused
     parameters and configuration errors are logged and give 2.
     """
@@ -754,7 +810,7 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
         print(usage.strip() or f"usage: {argv[0] if argv else 'node'} [--ros-args ...]")
         return 0
     name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
-    stop = _StopRequest()
+    stop = _StopRequest(hard_stop_s)
     stop.install()
     rc = 0
     node = None

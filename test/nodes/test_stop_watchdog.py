@@ -1,0 +1,59 @@
+"""A node whose stop hangs after SIGINT still leaves (the run_node watchdog), with exit 0 and a line
+on stderr; one whose stop is quick leaves at once, without that line."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from dpm_ros.graph.env import isolated_ros_env
+
+NODE = """
+import sys, time
+from rclpy.node import Node
+from dpm_ros.nodes.common import run_node
+
+class Stubborn(Node):
+    def __init__(self):
+        super().__init__("stubborn_stop")
+        self.get_logger().info("ready")
+
+    def destroy_node(self):
+        if {hang}:
+            time.sleep(600)            # a teardown that never returns
+        super().destroy_node()
+
+sys.exit(run_node(Stubborn, [], hard_stop_s=1.0))
+"""
+
+
+@pytest.mark.parametrize("hang", [True, False], ids=["hangs", "quick"])
+def test_stop_watchdog(tmp_path, hang):
+    err_path = tmp_path / "err.txt"
+    with open(err_path, "w") as err:
+        proc = subprocess.Popen([sys.executable, "-c", NODE.format(hang=hang)], env=isolated_ros_env(),
+                                stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while "ready" not in err_path.read_text():
+            assert proc.poll() is None and time.monotonic() < deadline, err_path.read_text()
+            time.sleep(0.05)
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        rc = proc.wait(timeout=30.0)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = err_path.read_text()
+    assert rc == 0, text[-2000:]
+    assert ("did not stop within 1 s" in text) == hang, text[-2000:]
+    if hang:
+        assert took >= 1.0                  # it waited for the stop before giving up on it
