@@ -57,3 +57,30 @@ def test_stop_watchdog(tmp_path, hang):
     assert ("did not stop within 1 s" in text) == hang, text[-2000:]
     if hang:
         assert took >= 1.0                  # it waited for the stop before giving up on it
+
+
+DONE_NODE = """
+import os, signal, sys, time
+import rclpy
+from rclpy.node import Node
+from dpm_ros.nodes.common import run_node
+
+class Done(Node):
+    def __init__(self):
+        super().__init__("done_by_itself")
+        self.finished = rclpy.task.Future()
+        self.finished.set_result(True)
+
+assert run_node(Done, [], hard_stop_s=1.0) == 0
+signal.signal(signal.SIGINT, lambda *a: None)
+os.kill(os.getpid(), signal.SIGINT)       # after run_node: the watchdog is disarmed, this must not exit
+time.sleep(2.0)
+print("alive")
+sys.exit(3)
+"""
+
+
+def test_watchdog_is_disarmed_when_run_node_returns():
+    res = subprocess.run([sys.executable, "-c", DONE_NODE], env=isolated_ros_env(), capture_output=True, text=True,
+                         timeout=60.0)
+    assert res.returncode == 3 and "alive" in res.stdout, res.stderr[-2000:]
