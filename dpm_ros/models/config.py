@@ -16,11 +16,6 @@ _OPTIONAL = ("front_load_share", "max_steer_rate", "drive_front_share", "brake_f
 _SHARES = ("drive_front_share", "brake_front_share")      # [0, 1]: a rear- or front-driven car is 0 or 1
 
 
-def _optional(params: Any, key: str) -> float | None:
-    """A vehicle value only some physics options use: None where a vehicle file (chassis + steering only) lacks it."""
-    return float(params.values[key]) if key in params.values else None
-
-
 @dataclass(frozen=True)
 class VehicleConstants:
     """m, Iz, lf, lr (and g) — the only vehicle knowledge the DPM gets (from the vehicle YAML)."""
@@ -63,10 +58,10 @@ class VehicleConstants:
 
     @classmethod
     def from_vehicle_params(cls, params: Any) -> VehicleConstants:
-        return cls(mass=params.mass, yaw_inertia=params.yaw_inertia, lf=params.lf, lr=params.lr,
-                   gravity=float(params["chassis.gravity"]), max_steer_rate=float(params["steering.max_rate"]),
-                   drive_front_share=_optional(params, "transmission.awd_front_share"),
-                   brake_front_share=_optional(params, "brakes.front_share"), cg_height=_optional(params, "chassis.cg_height"))
+        """The constants of a full :class:`~dpm_ros.vehicle.VehicleParams` (via its chassis block)."""
+        from dpm_ros.vehicle.chassis import chassis_of
+
+        return chassis_of(params).model_constants()
 
 
 @dataclass(frozen=True)
