@@ -787,8 +787,13 @@ def make_executor(context: Any = None) -> Any:
 
 
 def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "",
-             prepare: Callable[[], None] | None = None, hard_stop_s: float | None = HARD_STOP_S) -> int:
+             prepare: Callable[[], None] | None = None, hard_stop_s: float | None = HARD_STOP_S,
+             skip_finalization: Callable[[], bool] | None = None) -> int:
     """init -> construct -> spin -> destroy -> shutdown; returns the process exit status.
+
+    ``skip_finalization``: asked once the node is destroyed and rclpy shut down; True leaves the
+    process at once with that status (``os._exit``), without interpreter finalization — for a node
+    whose background threads cannot survive teardown (the controller's torch.compile worker).
 
     ``prepare`` runs before the node joins the graph (e.g. compiling numba kernels, which can take
     seconds on a fresh install), so a node that is visible is also responsive to SIGINT.
@@ -799,6 +804,16 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
     Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Refused
     parameters and configuration errors are logged and give 2.
     """
+    rc = _run_node(node_cls, args, usage, prepare, hard_stop_s)
+    if skip_finalization is not None and skip_finalization():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    return rc
+
+
+def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: str,
+              prepare: Callable[[], None] | None, hard_stop_s: float | None) -> int:
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException

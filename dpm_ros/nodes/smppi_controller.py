@@ -17,8 +17,6 @@ validated on change; the sampling and cost parameters apply from the next iterat
 from __future__ import annotations
 
 import math
-import os
-import sys
 import threading
 import time
 from collections import OrderedDict
@@ -433,17 +431,15 @@ def track_markers(track, frame: str = c.FRAME_MAP) -> MarkerArray:
     return out
 
 
+def _still_compiling() -> bool:
+    """Stopped while torch.compile still runs in its worker thread: tearing the interpreter down
+    under inductor's compile threads aborts in C++ ("terminate called without an active
+    exception", exit -6; seen in CI), and nothing is left to clean up by then."""
+    return any(t.name == COMPILE_THREAD and t.is_alive() for t in threading.enumerate())
+
+
 def main(args: list[str] | None = None) -> int:
-    rc = c.run_node(SmppiControllerNode, args, usage=USAGE)
-    if any(t.name == COMPILE_THREAD and t.is_alive() for t in threading.enumerate()):
-        # Stopped while torch.compile still runs in its worker thread: the node is already destroyed
-        # and rclpy shut down, but tearing the interpreter down under inductor's compile threads
-        # aborts in C++ ("terminate called without an active exception", exit -6; seen in CI).
-        # Nothing is left to clean up, so leave without interpreter finalization.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc)
-    return rc
+    return c.run_node(SmppiControllerNode, args, usage=USAGE, skip_finalization=_still_compiling)
 
 
 if __name__ == "__main__":
