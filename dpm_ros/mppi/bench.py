@@ -246,7 +246,8 @@ def run_bench(ks: list[int], t: int, iters: int = 10, compile_: bool = True, thr
         if peer and dev == "cpu":
             theirs = bench_pytorch_mppi(settings, track, fresh(), k, t, iters, compile_)
             theirs_eager = bench_pytorch_mppi(settings, track, fresh(), k, t, max(2, iters // 3), False) if compile_ else theirs
-            # the setting of the reference figures: pytorch_mppi running a paper-physics DPM as given
+            # pytorch_mppi running a paper-physics DPM as given: the nearest we have to the setting of the
+            # issue's reference figures (which it does not reproduce, results/bench/NOTES.md)
             theirs_paper = bench_pytorch_mppi(settings, track, paper_physics(model), k, t, max(2, iters // 3), False)
         bound = mlp_flops(model, k, t) / (rates[dev] * 1e9) * 1000.0
         row = {"K": k, "T": t, "device": dev, "threads": threads, "compiled": compile_, "ms_dpm_ros": ours,

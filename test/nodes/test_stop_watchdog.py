@@ -3,8 +3,6 @@ on stderr; one whose stop is quick leaves at once, without that line."""
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -33,26 +31,12 @@ sys.exit(run_node(Stubborn, [], hard_stop_s=1.0))
 
 
 @pytest.mark.parametrize("hang", [True, False], ids=["hangs", "quick"])
-def test_stop_watchdog(tmp_path, hang):
-    err_path = tmp_path / "err.txt"
-    with open(err_path, "w") as err:
-        proc = subprocess.Popen([sys.executable, "-c", NODE.format(hang=hang)], env=isolated_ros_env(),
-                                stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL,
-                                start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60.0
-        while "ready" not in err_path.read_text():
-            assert proc.poll() is None and time.monotonic() < deadline, err_path.read_text()
-            time.sleep(0.05)
-        t0 = time.monotonic()
-        os.killpg(proc.pid, signal.SIGINT)
-        rc = proc.wait(timeout=30.0)
-        took = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    text = err_path.read_text()
+def test_stop_watchdog(tmp_path, node_process, hang):
+    node = node_process(["-c", NODE.format(hang=hang)], tmp_path / "err.txt", "ready", timeout=60.0)
+    t0 = time.monotonic()
+    rc = node.interrupt(timeout=30.0)
+    took = time.monotonic() - t0
+    text = node.text()
     assert rc == 0, text[-2000:]
     assert ("did not stop within 1 s" in text) == hang, text[-2000:]
     if hang:
