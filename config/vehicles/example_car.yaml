@@ -10,6 +10,11 @@ chassis:
   cg_to_front_axle: {value: 1.10,   source: "toy simulator: lf"}              # [m]
   # front_load_share: {value: 0.58, source: "axle scales"}   # optional static Fz split; default lr / wheelbase
   # gravity: 9.81                                              # optional
+  # cg_height: {value: 0.55, source: "..."}   # optional [m]; only the DPM option load_transfer needs it
+# transmission:                               # optional; only the DPM option combined_slip: ellipse needs these
+#   awd_front_share: {value: 0.0, source: "rear-wheel drive"}   # front share of drive force, 0..1
+# brakes:
+#   front_share: {value: 0.65, source: "..."}                    # front share of brake force, 0..1
 steering:
   max_angle:        {value: 0.55,   source: "toy simulator: steer_max"}       # road-wheel angle bound [rad]
   max_rate:         {value: 0.80,   source: "toy simulator: steer_rate"}      # [rad/s]
