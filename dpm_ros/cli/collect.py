@@ -31,6 +31,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="drive YOUR simulator (already running) over the topics of --interface; default "
                         "maneuvers slide,random, default 20 minutes; friction is your simulator's")
     p.add_argument("--interface", type=Path, default=None, help="topic contract YAML (with --external)")
+    p.add_argument("--surface", default=None,
+                   help="with --external: your label of the road being driven (e.g. dry, wet; default ext); "
+                        "episode names become 000_slide_<surface>")
     p.add_argument("--maneuvers", type=lambda t: [v for v in t.split(",") if v], default=None,
                    help="maneuvers to drive (default: all four; with --external slide,random)")
     p.add_argument("--v-max", type=positive_float, default=None, help="highest v_des [m/s] (default 40 km/h)")
@@ -53,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.external:
         return run_external(args)
+    if args.surface:
+        raise ValueError("--surface labels an --external recording; our campaign's episodes are named by μ")
     if args.validation:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
         plan = validation_campaign(minutes=args.minutes or 4.0, seed=1 if args.seed is None else args.seed, **kw)
@@ -83,7 +88,7 @@ def run_external(args: argparse.Namespace) -> int:
     if args.validation or args.mu_levels:
         raise ValueError("--external: friction is your simulator's; --validation / --mu-levels do not apply")
     plan = external_campaign(minutes=args.minutes or 20.0, seed=0 if args.seed is None else args.seed,
-                             **_plan_options(args))
+                             surface=args.surface or "ext", **_plan_options(args))
     if args.max_episodes is not None:
         plan = plan[: max(0, args.max_episodes)]
     settings = StackSettings(interface=str(args.interface or ""), external=True)

@@ -31,7 +31,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train the FF-NN and/or DPM on recorded bags", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", type=_kinds, required=True, help="ffnn, dpm or ffnn,dpm")
-    p.add_argument("--data", type=Path, required=True, help="folder of training bags (e.g. bags/train)")
+    p.add_argument("--data", type=Path, nargs="+", required=True,
+                   help="folder(s) of training bags (e.g. bags/train, or one recording per road surface: "
+                        "bags/dry bags/wet); each is read with its own campaign.yaml")
     p.add_argument("--out", type=Path, required=True, help="model file (one run) or folder (several)")
     p.add_argument("--config", type=Path, default=None, help="training YAML (default: config/training.yaml)")
     p.add_argument("--vehicle", type=Path, default=None, help="vehicle YAML for m, Iz, lf, lr, Fz split: the full config/vehicle.yaml (default) or "
@@ -73,7 +75,7 @@ def _apply_overrides(cfg, args):
 
 
 def run(args: argparse.Namespace) -> int:
-    from dpm_ros.data.from_bags import dataset_from_folder
+    from dpm_ros.data.recordings import dataset_from_folders
     from dpm_ros.evaluation.plots import plot_learning_curves
     from dpm_ros.models.train_run import run_training
     from dpm_ros.models.training_config import load_training_config
@@ -86,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     for kind in args.model:     # fail on bad settings before the data is read
         cfg.model_config(kind, vehicle)
     cache = cache_dir_of(args)
-    data = dataset_from_folder(args.data, cfg.dataset, cache_dir=cache, progress=True)
+    data = dataset_from_folders(args.data, cfg.dataset, cache_dir=cache, progress=True)
     print(f"train: {len(data.train)} train / {len(data.test)} test samples from {len(data.episode_names)} episodes")
     runs = [(k, s) for k in args.model for s in seeds]
     single = len(runs) == 1 and args.out.suffix == ".pt"
@@ -94,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     if args.label and len(args.model) > 1:
         raise ValueError("--label names one model kind; train the kinds separately")
-    prov = {"command": command_line(args.argv), "git": git_commit(), "data": str(args.data)}
+    prov = {"command": command_line(args.argv), "git": git_commit(), "data": " ".join(str(d) for d in args.data)}
     logs = []
     for kind, seed in runs:
         label = args.label or kind

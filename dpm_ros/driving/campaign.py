@@ -13,6 +13,7 @@ Durations are whole control periods (integer ``ticks`` of 0.1 s), so the plan to
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -25,6 +26,7 @@ VALIDATION_CORNER_MU = (0.45, 0.55, 0.65, 0.75, 0.85, 0.95)
 TRACK = "six_corner"
 FLAT = "flat_ground"
 CONTROL_DT = 0.1
+SURFACE_RE = re.compile(r"[A-Za-z0-9_.-]{1,32}")
 TICKS_PER_S = 10
 
 
@@ -40,6 +42,7 @@ class Episode:
     seed: int
     corner_mu: tuple[float, ...] | None = None  # per-corner μ applied after ``mu``
     v_max: float = V_MAX
+    surface: str | None = None  # your label of the road (external episodes: friction is not ours to set)
 
     @property
     def duration(self) -> float:
@@ -48,6 +51,8 @@ class Episode:
 
     @property
     def name(self) -> str:
+        if self.surface:
+            return f"{self.index:03d}_{self.maneuver}_{self.surface}"
         mu = "val" if self.corner_mu else f"mu{self.mu:.2f}" if self.mu is not None else "mu_track"
         return f"{self.index:03d}_{self.maneuver}_{mu}"
 
@@ -125,25 +130,32 @@ def validation_campaign(minutes: float = 4.0, seed: int = 1, maneuvers: Sequence
 
 
 def plan_summary(episodes: Sequence[Episode]) -> dict[str, float]:
-    """Seconds per maneuver and per μ level (``corner_mu`` episodes count under "validation")."""
+    """Seconds per maneuver and per μ level (``corner_mu`` episodes count under "validation", external
+    ones under "surface=<label>": their μ is None, whatever the user's road is)."""
     out: dict[str, float] = {}
     for ep in episodes:
         out[ep.maneuver] = out.get(ep.maneuver, 0.0) + ep.duration
-        key = "validation" if ep.corner_mu else f"mu={ep.mu:g}"
+        key = ("validation" if ep.corner_mu else f"mu={ep.mu:g}" if ep.mu is not None
+               else f"surface={ep.surface or 'track'}")
         out[key] = out.get(key, 0.0) + ep.duration
     out["total"] = sum(ep.ticks for ep in episodes) / TICKS_PER_S
     return out
 
 
 def external_campaign(minutes: float = 20.0, seed: int = 0, maneuvers: Sequence[str] = ("slide", "random"),
-                      max_episode: float = 90.0, v_max: float = V_MAX) -> list[Episode]:
+                      max_episode: float = 90.0, v_max: float = V_MAX, surface: str = "ext") -> list[Episode]:
     """A plan for *your* simulator (``dpm-ros collect --external``): friction is not ours to set.
 
     Equal shares of ``minutes`` per maneuver, cut like :func:`training_campaign`; ``mu`` is None
-    (whatever your simulator's road is — run the command once per surface you want covered).
+    (whatever your simulator's road is — run the command once per surface you want covered);
+    ``surface`` labels the episodes (names ``000_slide_<surface>``), so recordings of several roads
+    can be read as one data set without name clashes.
     The default maneuvers need only open flat ground; zigzag / high_speed follow ``six_corner``'s
     centre line and so need that track in your simulator's ``map`` frame.
     """
     plan = training_campaign(minutes, seed, mu_levels=(1.0,), maneuvers=maneuvers, max_episode=max_episode,
                              v_max=v_max)
-    return [Episode(ep.index, ep.maneuver, ep.track, None, ep.ticks, ep.seed, None, ep.v_max) for ep in plan]
+    if not SURFACE_RE.fullmatch(surface or ""):
+        raise ValueError(f"surface must be a short label of letters, digits, '_', '.' or '-', got {surface!r}")
+    return [Episode(ep.index, ep.maneuver, ep.track, None, ep.ticks, ep.seed, None, ep.v_max, surface)
+            for ep in plan]

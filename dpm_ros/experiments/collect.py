@@ -35,7 +35,8 @@ class CollectError(RuntimeError):
 def episode_meta(ep: Episode) -> dict:
     return {"name": ep.name, "index": ep.index, "maneuver": ep.maneuver, "track": ep.track,
             "mu": ep.mu, "corner_mu": list(ep.corner_mu) if ep.corner_mu else None,
-            "duration_s": ep.duration, "seed": ep.seed, "v_max": ep.v_max}
+            "duration_s": ep.duration, "seed": ep.seed, "v_max": ep.v_max,
+            **({"surface": ep.surface} if ep.surface else {})}
 
 
 def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 60.0,

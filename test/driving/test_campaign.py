@@ -79,3 +79,15 @@ def test_episode_track_carries_its_friction():
     ep = next(ep for ep in training_campaign() if ep.maneuver == "slide" and ep.mu == 0.6)
     track = ep.load_track()
     assert track.name == "flat_ground" and float(track.friction(10.0, -5.0)) == 0.6
+
+
+def test_external_plan_names_by_surface_and_summarizes_without_mu():
+    """External episodes have μ None (the user's road): plan_summary once raised TypeError on them."""
+    from dpm_ros.driving.campaign import external_campaign
+
+    plan = external_campaign(minutes=1.0, seed=0, surface="wet")
+    assert [ep.name for ep in plan] == ["000_slide_wet", "001_random_wet"]
+    assert plan_summary(plan)["surface=wet"] == 60.0 and plan_summary(plan)["total"] == 60.0
+    assert external_campaign(minutes=1.0)[0].name == "000_slide_ext"
+    with pytest.raises(ValueError, match="surface"):
+        external_campaign(minutes=1.0, surface="a b")
