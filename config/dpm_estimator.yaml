@@ -3,7 +3,7 @@ dpm_estimator:
   ros__parameters:
     use_sim_time: true
     model: dpm                    # 'dpm' = the DPM shipped in the package, or a model file path
-    c_alpha_threshold: 110000.0   # [N/rad] C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)
+    c_alpha_threshold: .nan       # [N/rad] C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); .nan = <model>.calibration.yaml next to the model file (dpm-ros calibrate), else the model file's value; a number overrides both
     threads: 1                    # torch threads (1: the same floats as an in-process run)
     wait_for_commands: true       # hold the estimate for t_k until the commands answering t_{k-1} are in
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

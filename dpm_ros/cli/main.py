@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import bag, bench, collect, demo, evaluate, experiment, profile_drive, sim, train, up
+from dpm_ros.cli import bag, bench, calibrate, collect, demo, evaluate, experiment, profile_drive, sim, train, up
 
-SUBCOMMANDS = (sim, demo, up, experiment, profile_drive, bench, bag, collect, train, evaluate)
+SUBCOMMANDS = (sim, demo, up, experiment, profile_drive, bench, bag, collect, train, calibrate, evaluate)
 
 
 class CliError(Exception):

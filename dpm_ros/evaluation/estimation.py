@@ -221,5 +221,5 @@ def _figures_of_first_dpm(m: LoadedModel, lat: dict, val: SplitArrays, val_eps, 
                              {"front": lat["fy_front"][first], "rear": lat["fy_rear"][first]},
                              out_dir / "latent_forces.png", title=f"latent Fy vs ground truth — {ep.name} (seed {m.seed})")
     plots.plot_cornering_stiffness(t, lat["c_alpha_rear"][first], val.truth["mu_min"][first],
-                                   lat["alpha_rear"][first], configured_threshold(),   # what DPM-R sees
+                                   lat["alpha_rear"][first], configured_threshold(str(m.path), m.model),   # what DPM-R sees
                                    out_dir / "cornering_stiffness.png")

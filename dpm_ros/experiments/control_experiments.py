@@ -82,7 +82,8 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
         v = load_controller_settings(overrides={**ctrl, "track": run.track})
         est = None
         if ctrl["risk_aware"]:                 # DPM-R's estimator runs the controller's own DPM
-            est = LatentEstimator(resolve_model(str(v["model"]))[0], configured_threshold())
+            dpm = resolve_model(str(v["model"]))[0]
+            est = LatentEstimator(dpm, configured_threshold(str(v["model"]), dpm))
         model, on_state = oracle_model(track, str(v["model"])) if run.controller == "oracle" else (None, None)
         return run_closed_loop(track, build_controller(v, track, model=model), est, laps=run.laps,
                                max_time=max_time, progress=progress, on_state=on_state)

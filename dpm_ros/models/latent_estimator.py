@@ -26,14 +26,22 @@ class LatentEstimate:
     history_full: bool
 
 
-def configured_threshold() -> float:
-    """C_α,th of ``config/dpm_estimator.yaml`` — what the node uses, for in-process runs and plots."""
+def configured_threshold(model_spec: str = "dpm", model: torch.nn.Module | None = None) -> float:
+    """The C_α,th the node uses with ``model_spec``, for in-process runs and plots: the value of
+    ``config/dpm_estimator.yaml`` if set (not NaN), else the calibration next to the model file,
+    else the model file's own (:func:`dpm_ros.models.calibration.resolve_threshold`)."""
     import yaml
 
+    from dpm_ros.models.calibration import resolve_threshold
     from dpm_ros.paths import config_file
 
     doc = yaml.safe_load(config_file("dpm_estimator.yaml").read_text())
-    return float(doc["dpm_estimator"]["ros__parameters"]["c_alpha_threshold"])
+    value = doc["dpm_estimator"]["ros__parameters"].get("c_alpha_threshold")
+    if model is None:
+        from dpm_ros.models.defaults import resolve_model
+
+        model = resolve_model(model_spec)[0]
+    return resolve_threshold(model_spec, model, None if value is None else float(value))[0]
 
 
 class LatentEstimator:

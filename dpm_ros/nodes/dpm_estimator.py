@@ -50,8 +50,9 @@ SPECS = (
               hi=256, dynamic=False),
     ParamSpec("wait_for_commands", True, "hold the estimate for t_k until the commands answering t_{k-1} are in",
               dynamic=False),
-    ParamSpec("c_alpha_threshold", 110000.0, "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10)", lo=0.0,
-              lo_open=True, hi=1e8, unit="N/rad"),
+    ParamSpec("c_alpha_threshold", float("nan"), "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); NaN = the "
+              "model's <model>.calibration.yaml (dpm-ros calibrate), else the model file's value", lo=0.0,
+              lo_open=True, hi=1e8, unit="N/rad", allow_nan=True),
     c.interface_spec(),
 )
 
@@ -71,9 +72,13 @@ class DpmEstimatorNode(Node):
 
         torch.set_num_threads(int(self.params["threads"]))
 
+        from dpm_ros.models.calibration import resolve_threshold
+
         try:
             model, _, where = resolve_model(self.params["model"])
-            self.core = LatentEstimator(model, self.params["c_alpha_threshold"])
+            self._model = model
+            th, self.threshold_source = resolve_threshold(self.params["model"], model, self.params["c_alpha_threshold"])
+            self.core = LatentEstimator(model, th)
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
         self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
@@ -94,11 +99,16 @@ class DpmEstimatorNode(Node):
         io.sub(Odometry, "odom", self._on_odom)
         io.sub(JointState, "steering_cmd", self._on_steering)
         io.sub(TwistStamped, "v_des", self._on_v_des)
-        self.get_logger().info(f"DPM estimator: {where}; C_α,th {self.core.c_alpha_threshold:g} N/rad")
+        self.get_logger().info(f"DPM estimator: {where}; C_α,th {self.core.c_alpha_threshold:g} N/rad "
+                               f"(from {self.threshold_source})")
 
     def _on_change(self, names: set[str]) -> None:
         if "c_alpha_threshold" in names:
-            self.core.c_alpha_threshold = float(self.params["c_alpha_threshold"])
+            from dpm_ros.models.calibration import resolve_threshold
+
+            th, self.threshold_source = resolve_threshold(self.params["model"], self._model,
+                                                          self.params["c_alpha_threshold"])
+            self.core.c_alpha_threshold = th
 
     # ---- commands: pair (steering, v_des) with the odometry they answered -> history ----------
     def _try_record(self, ns: int) -> None:

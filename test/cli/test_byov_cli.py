@@ -6,10 +6,7 @@ passed: these run the installed command line.
 
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -20,14 +17,7 @@ ROS_ENV = apply_isolated_env()
 SAMPLE = Path(__file__).resolve().parents[2] / "bags" / "sample"
 
 
-def dpm_ros(*argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    """Run the installed ``dpm-ros`` (next to this Python) like a shell would."""
-    exe = Path(sys.executable).with_name("dpm-ros")
-    cmd = [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
-    return subprocess.run([*cmd, *argv], env=dict(os.environ), capture_output=True, text=True, timeout=timeout)
-
-
-def test_collect_external_dry_run_prints_the_plan(tmp_path):
+def test_collect_external_dry_run_prints_the_plan(tmp_path, dpm_ros):
     res = dpm_ros("collect", "--external", "--dry-run", "--out", str(tmp_path / "bags"), "--minutes", "2",
                   "--surface", "wet")
     assert res.returncode == 0, res.stderr
@@ -45,14 +35,14 @@ def test_collect_external_dry_run_prints_the_plan(tmp_path):
     (["collect", "--dry-run", "--surface", "dry", "--out", "x"], "--surface"),
     (["collect", "--external", "--dry-run", "--mu-levels", "0.5", "--out", "x"], "friction"),
 ])
-def test_collect_bad_input_one_line(argv, match, tmp_path):
+def test_collect_bad_input_one_line(argv, match, tmp_path, dpm_ros):
     res = dpm_ros(*argv)
     assert res.returncode == 2
     err = res.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err and match in err, err
 
 
-def test_train_reads_several_recordings(tmp_path):
+def test_train_reads_several_recordings(tmp_path, dpm_ros):
     for name, bags in (("dry", ["000_zigzag_mu0.60", "001_high_speed_mu0.60"]), ("wet", ["002_slide_mu0.60"])):
         for b in bags:
             shutil.copytree(SAMPLE / b, tmp_path / name / b)
