@@ -1,13 +1,16 @@
 """Install dpm_ros with pip (`pip install .`) or colcon (`colcon build`).
 
-Both give the same layout: console scripts in ``<prefix>/bin``, one shim per node in
-``<prefix>/lib/dpm_ros/`` (what ``ros2 run dpm_ros <node>`` executes), the ament index marker and
-``share/dpm_ros/{package.xml,config,launch,msg_docs}``.
+All three (``pip install .``, ``pip install -e .`` / ``make install``, ``colcon build``) give the
+same layout: console scripts in ``<prefix>/bin``, one shim per node in ``<prefix>/lib/dpm_ros/``
+(what ``ros2 run dpm_ros <node>`` executes), the ament index marker and
+``share/dpm_ros/{package.xml,config,launch,msg_docs}``.  In an editable install the shims run the
+editable source (they exec the console scripts); the share/ files are copies made at install time.
 """
 
 from pathlib import Path
 
 from setuptools import find_packages, setup
+from setuptools.command.editable_wheel import editable_wheel as _editable_wheel
 
 PACKAGE = "dpm_ros"
 HERE = Path(__file__).resolve().parent
@@ -36,6 +39,22 @@ def tree(folder: str) -> list[tuple[str, list[str]]]:
         if files:
             out.append((f"share/{PACKAGE}/{d.relative_to(HERE)}", files))
     return out
+
+
+class editable_wheel(_editable_wheel):  # noqa: N801 - the command's name
+    """``pip install -e .`` (PEP 660) installs ``data_files`` too, as a normal install does.
+
+    setuptools' editable wheel means to add them ("Installing data as non editable"), but asks the
+    distribution for ``has_data()``, which it lacks (it has ``has_data_files()``), so the ament
+    index marker, ``lib/dpm_ros/<node>`` and ``share/dpm_ros`` were missing and ``ros2 run`` /
+    ``ros2 launch`` did not find the package (setuptools 64 … 84).  ``run_command`` runs a command
+    once, so this is a no-op where setuptools already did it.
+    """
+
+    def _run_install(self, category: str) -> None:
+        super()._run_install(category)
+        if category == "data" and self.distribution.has_data_files():
+            self.run_command("install_data")
 
 
 setup(
@@ -68,6 +87,7 @@ setup(
                              "colcon-ros>=0.5", "colcon-python-setup-py>=0.2.8"],
                     "bench": ["pytorch-mppi==0.9.1"]},
     zip_safe=False,
+    cmdclass={"editable_wheel": editable_wheel},
     maintainer="dpm_ros developers",
     maintainer_email="dpm_ros@example.com",
     description="Deep Pacejka Model and risk-aware SMPPI control as a ROS 2 node graph",

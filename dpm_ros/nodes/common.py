@@ -461,7 +461,8 @@ class ParamSpec:
     bound exclusive.  ``allow_nan`` admits NaN as a "not set" value.  ``choices`` restricts strings
     (and each element of a string array).  ``dynamic=False`` declares the parameter read-only, so a
     change after start-up is refused with rclpy's reason.  Float parameters accept integers
-    (``rate_hz:=10``); the node always reads them as float.
+    (``rate_hz:=10``, ``ros2 param set ... kp 1``) and store them as doubles (ROS has no implicit
+    int -> double conversion; without it ``ros2 param get`` would show an integer).
     """
 
     name: str
@@ -592,6 +593,33 @@ def _infer_kind(default: Any) -> str:
     raise ValueError(f"cannot infer a parameter kind from {default!r}")
 
 
+def _overrides(node: Any) -> dict[str, Any]:
+    """Name -> rclpy Parameter of the values given at start (-p, params files, constructor overrides).
+
+    rclpy keeps them in ``Node._parameter_overrides`` and has no public getter.
+    """
+    return dict(getattr(node, "_parameter_overrides", None) or {})
+
+
+def _as_double(spec: ParamSpec, param: Any) -> Any:
+    """``param`` as DOUBLE (DOUBLE_ARRAY) when ``spec`` is a float (array) and it holds integers, else itself."""
+    from rclpy.parameter import Parameter
+
+    if spec.kind == FLOAT and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if spec.kind == FLOAT_ARRAY and param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
+    return param
+
+
+#: The command line the running node was started with (set by :func:`run_node`; None: ``sys.argv``).
+_ARGV: list[str] | None = None
+
+
+def _ros_argv() -> list[str]:
+    return list(sys.argv if _ARGV is None else _ARGV)
+
+
 @dataclass
 class NodeParams:
     """Declares ``specs`` on ``node`` with descriptors and guards every change with a reason.
@@ -613,11 +641,20 @@ class NodeParams:
 
     def __post_init__(self) -> None:
         self._by_name = {s.name: s for s in self.specs}
+        self.node.add_pre_set_parameters_callback(self._as_declared_type)
         self.node.add_on_set_parameters_callback(self._on_set)
+        overrides = _overrides(self.node)
         for spec in self.specs:
             # empty arrays declare as BYTE_ARRAY; dynamic typing lets a later value be a double array
-            self.node.declare_parameter(spec.name, spec.default, spec.descriptor())
+            override = overrides.get(spec.name)
+            if override is not None and _as_double(spec, override) is not override:
+                # `-p kp:=1` arrives as an integer: declare it as the double it means
+                self.node.declare_parameter(spec.name, _as_double(spec, override).value, spec.descriptor(),
+                                            ignore_override=True)
+            else:
+                self.node.declare_parameter(spec.name, spec.default, spec.descriptor())
         self._declared = True
+        self._refuse_unknown(overrides)
         if self.check_all is not None:
             reason = self.check_all(self.values())
             if reason:
@@ -637,6 +674,31 @@ class NodeParams:
 
     def values(self) -> dict[str, Any]:
         return {name: self.get(name) for name in self._by_name}
+
+    def _refuse_unknown(self, overrides: dict[str, Any]) -> None:
+        """Unknown names set for this node are refused with the known ones; shared-section ones warned about.
+
+        ``-p`` and the params-file section naming the node are meant for it: an undeclared name
+        there is a typo and the node does not start.  A wildcard section (``/**:``) is shared by
+        every node started with the file, so a name this node lacks is only reported (one line).
+        """
+        unknown = sorted(n for n in overrides if not self.node.has_parameter(n))
+        if not unknown:
+            return
+        from dpm_ros.param_sources import shared_only
+
+        shared = shared_only(unknown, _ros_argv(), self.node.get_fully_qualified_name())
+        refused = [n for n in unknown if n not in shared]
+        if refused:
+            known = sorted(self.node.get_parameters_by_prefix("").keys())
+            raise ParameterError(f"unknown parameter{'s' if len(refused) > 1 else ''} {', '.join(refused)}; "
+                                 f"{self.node.get_name()} knows: {', '.join(known)}")
+        self.node.get_logger().warning(f"ignoring {', '.join(sorted(shared))} from a shared (wildcard) "
+                                       "params-file section: not parameters of this node")
+
+    def _as_declared_type(self, params: list[Any]) -> list[Any]:
+        """Run-time sets (``ros2 param set kp 1``): an integer for a float parameter becomes a double."""
+        return [_as_double(self._by_name[p.name], p) if p.name in self._by_name else p for p in params]
 
     def _on_set(self, params: list[Any]) -> SetParametersResult:
         candidate: dict[str, Any] = {}
@@ -786,6 +848,41 @@ def make_executor(context: Any = None) -> Any:
     return SingleThreadedExecutor(context=context)
 
 
+def _rcl_error_text(err: BaseException) -> str:
+    """rcl's message without its C source locations (``..., at /project/src/parser.c:271``)."""
+    import re
+
+    text = " ".join(str(err).split())
+    return re.sub(r",? at [^,]*\.c:\d+", "", text).strip()
+
+
+def _param_error_text(err: BaseException) -> str:
+    """The reason of a refused start value, without rclpy's 'Invalid parameter value (...)' wrapper."""
+    import re
+
+    text = " ".join(str(err).split())
+    m = re.fullmatch(r"Invalid parameter value \((.*)\) for parameter\. Reason: (.*): (\S+)", text)
+    if m:
+        value, reason, name = m.groups()
+        return reason if reason.startswith(f"{name}:") else f"{name}: {reason}"
+    m = re.fullmatch(r"Trying to set parameter '(.*)' to '(.*)' of type '(\w+)', expecting type '(?:Type\.)?(\w+)': .*",
+                     text)
+    if m:
+        name, value, got, want = m.groups()
+        return f"{name}: expected a {want.lower()} value, got {value!r} ({got.lower()})"
+    return text
+
+
+def _start_error_text(err: BaseException) -> str:
+    """One line for an unexpected start failure: its type and first line (``DPM_ROS_TRACEBACK=1`` prints all)."""
+    if os.environ.get("DPM_ROS_TRACEBACK"):
+        import traceback
+
+        traceback.print_exception(err)
+    lines = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {lines[0] if lines else '(no message)'}"
+
+
 def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, usage: str = "",
              prepare: Callable[[], None] | None = None, hard_stop_s: float | None = HARD_STOP_S,
              skip_finalization: Callable[[], bool] | None = None) -> int:
@@ -817,32 +914,57 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
+    RCLError = _impl.RCLError
     from rclpy.logging import get_logger
     from rclpy.signals import SignalHandlerOptions
 
+    global _ARGV
     argv = list(sys.argv if args is None else args)
     if wants_help(argv):
         print(usage.strip() or f"usage: {argv[0] if argv else 'node'} [--ros-args ...]")
         return 0
     name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
+    from dpm_ros.param_sources import params_file_error, ros_param_args
+
+    for path in ros_param_args(argv).files:
+        reason = params_file_error(path)
+        if reason:
+            get_logger(name).error(f"cannot start: {reason}")
+            return 2
+    _ARGV = argv
     stop = _StopRequest(hard_stop_s)
     stop.install()
     rc = 0
     node = None
     if prepare is not None:
-        prepare()
+        try:
+            prepare()
+        except Exception as err:  # noqa: BLE001 - a start failure is one line, not a traceback
+            stop.restore()
+            get_logger(name).error(f"cannot start: {_start_error_text(err)}")
+            return 2
         if stop.signum is not None:
             stop.restore()
             return 0
     try:
-        rclpy.init(args=argv, signal_handler_options=(SignalHandlerOptions.NO if stop.installed
-                                                      else SignalHandlerOptions.ALL))
+        try:
+            rclpy.init(args=argv, signal_handler_options=(SignalHandlerOptions.NO if stop.installed
+                                                          else SignalHandlerOptions.ALL))
+        except RCLError as err:              # bad --ros-args (remap syntax, a -p value rcl cannot parse)
+            get_logger(name).error(f"cannot start: {_rcl_error_text(err)}")
+            return 2
         try:
             node = node_cls()
         except (ParameterError, NodeConfigError, InvalidParameterValueException,
                 InvalidParameterTypeException) as err:
             if stop.signum is None:
-                get_logger(name).error(f"cannot start: {err}")
+                get_logger(name).error(f"cannot start: {_param_error_text(err)}")
+                rc = 2
+            return rc
+        except Exception as err:  # noqa: BLE001 - e.g. an unreadable model file: one line, exit 2
+            if stop.signum is None:
+                get_logger(name).error(f"cannot start: {_start_error_text(err)}")
                 rc = 2
             return rc
         executor = make_executor()

@@ -46,16 +46,17 @@ def test_pi_refuses_bad_gains_with_reason(make):
     assert "expected a number" in refused(node, "ki", "big")
     assert "must exceed one control period" in refused(node, "v_des_timeout", 0.05)
     assert "read-only" in refused(node, "trigger", "odom").lower()
-    reason = refused(node, "stale_brake", 2)  # an integer skips rclpy's range check: ours answers
-    assert "stale_brake: must be <= 1.0" in reason
+    reason = refused(node, "stale_brake", 2)  # an integer is the double 2.0: the same range check answers
+    assert "stale_brake" in reason and "Max: 1.0" in reason
     assert node.controller.gains == PIGains()
 
 
 def test_pi_gains_change_at_run_time(make):
     node = make(PIControllerNode)
     accepted(node, "kp", 0.5)
-    accepted(node, "ki", 1)  # integers are fine for floats
+    accepted(node, "ki", 1)  # integers are fine for floats, and stored as doubles (ROS has no int -> double)
     assert node.controller.gains.kp == 0.5 and node.controller.gains.ki == 1.0
+    assert node.get_parameter("ki").type_ == Parameter.Type.DOUBLE and node.get_parameter("ki").value == 1.0
 
 
 def test_pi_refuses_to_start_with_bad_override(make):
