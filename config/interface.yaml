@@ -24,6 +24,7 @@ topics:
   diagnostics:           {name: controller/diagnostics}
   rollouts:              {name: controller/rollouts}
   track:                 {name: controller/track, durability: transient_local, depth: 1}
+  controller_status:     {name: controller/status, durability: transient_local, depth: 1}  # latched "ready" report
   front_axle_wrench:     {name: ground_truth/front_axle_wrench}   # ground truth: evaluation only, optional
   rear_axle_wrench:      {name: ground_truth/rear_axle_wrench}
   slip_angles:           {name: ground_truth/slip_angles}

@@ -11,3 +11,7 @@ controller_params: {}  # extra smppi_controller parameters, e.g. {samples: 512}
 external: false        # true: no simulator of ours; drive the one behind `interface` (see msg_docs/driving_your_own_simulator.md)
 interface: ""          # topic contract YAML ("" = config/interface.yaml defaults)
 model: ""              # controller (and estimator) model file ("" = the shipped model)
+respawn:               # a node that dies is reported (name, exit code or signal) and started again, as launch_ros's respawn
+  nodes: [pi_controller, dpm_estimator, smppi_controller]   # the simulator (the car) and the recorder are never respawned
+  max_restarts: 3      # per node per run; one more death stops the graph (exit 1).  `respawn: false` or --no-respawn: off
+  delay: 1.0           # [s wall] before the restart; meanwhile the simulator's command_timeout brakes the car

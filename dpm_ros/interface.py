@@ -58,6 +58,7 @@ DEFAULT_TOPICS: dict[str, TopicSpec] = {
     "diagnostics": TopicSpec("controller/diagnostics"),
     "rollouts": TopicSpec("controller/rollouts"),
     "track": TopicSpec("controller/track", durability="transient_local", depth=1),
+    "controller_status": TopicSpec("controller/status", durability="transient_local", depth=1),
     "front_axle_wrench": TopicSpec("ground_truth/front_axle_wrench"),
     "rear_axle_wrench": TopicSpec("ground_truth/rear_axle_wrench"),
     "slip_angles": TopicSpec("ground_truth/slip_angles"),

@@ -1,13 +1,16 @@
 """ros2 launch dpm_ros drive.launch.py [controller:=dpmr|dpm|ffnn] [track:=circle] [mu:=0.5] [mode:=realtime]
                                        [record:=false] [bag:=drive_bag]
                                        [external:=false] [interface:=/abs/path/interface.yaml] [model:=/abs/path.pt]
+                                       [respawn:=true] [respawn_delay:=1.0] [respawn_max_retries:=3]
 
 The closed-loop graph on a full ROS 2 install: vehicle_simulator, pi_controller, dpm_estimator,
 smppi_controller (and bag_recorder with record:=true), with the shipped parameter files — the same
 processes and parameters `dpm-ros up` starts without ros2 launch.  external:=true starts no
 simulator: the stack drives yours over the topics, QoS and frames of `interface` (its `external`
 block says sim or wall time, PI or v_des, timer or odom trigger; see config/interface.yaml).
-Parameters come from dpm_ros.graph.stack, the same code `dpm-ros up` uses.
+Parameters come from dpm_ros.graph.stack, the same code `dpm-ros up` uses.  As under `dpm-ros up`,
+pi_controller, dpm_estimator and smppi_controller are respawned when they die (respawn:=false: not),
+after respawn_delay s, at most respawn_max_retries times; the simulator and the recorder are not.
 """
 
 import os
@@ -30,6 +33,10 @@ def _graph(context):
                                    record=arg["bag"] if arg["record"].lower() == "true" else "")
     iface = stack.interface_of(settings)
     ctrl = stack.controller_node_params(settings, iface)
+    # the nodes `dpm-ros up` respawns (graph.supervisor.RespawnPolicy), with launch_ros's own respawn
+    again = {"respawn": LaunchConfiguration("respawn").perform(context).lower() == "true",
+             "respawn_delay": float(LaunchConfiguration("respawn_delay").perform(context)),
+             "respawn_max_retries": int(LaunchConfiguration("respawn_max_retries").perform(context))}
     nodes = []
     if not settings.external:
         sim = {"mode": arg["mode"], "track": settings.track, "mu": float(arg["mu"]),
@@ -37,14 +44,14 @@ def _graph(context):
         nodes.append(Node(package="dpm_ros", executable="vehicle_simulator", name="vehicle_simulator",
                           output="screen", parameters=[os.path.join(config, "vehicle_simulator.yaml"), sim]))
     if stack.pi_needed(settings, iface):
-        nodes.append(Node(package="dpm_ros", executable="pi_controller", name="pi_controller", output="screen",
+        nodes.append(Node(package="dpm_ros", executable="pi_controller", name="pi_controller", output="screen", **again,
                           parameters=[os.path.join(config, "pi_controller.yaml"),
                                       stack.pi_node_params(settings, iface)]))
     if ctrl.get("risk_aware"):
-        nodes.append(Node(package="dpm_ros", executable="dpm_estimator", name="dpm_estimator", output="screen",
+        nodes.append(Node(package="dpm_ros", executable="dpm_estimator", name="dpm_estimator", output="screen", **again,
                           parameters=[os.path.join(config, "dpm_estimator.yaml"),
                                       stack.estimator_node_params(settings, iface)]))
-    nodes.append(Node(package="dpm_ros", executable="smppi_controller", name="smppi_controller", output="screen",
+    nodes.append(Node(package="dpm_ros", executable="smppi_controller", name="smppi_controller", output="screen", **again,
                       parameters=[os.path.join(config, "smppi_controller.yaml"), ctrl]))
     if settings.record:
         rec = {"output": settings.record, "topics": stack.recorded_topics(iface)}
@@ -66,5 +73,8 @@ def generate_launch_description():
         DeclareLaunchArgument("external", default_value="false", description="true: drive your simulator, start none"),
         DeclareLaunchArgument("interface", default_value="", description="topic contract YAML ('' = defaults)"),
         DeclareLaunchArgument("model", default_value="", description="model file ('' = the shipped one)"),
+        DeclareLaunchArgument("respawn", default_value="true", description="restart PI, estimator, controller when they die"),
+        DeclareLaunchArgument("respawn_delay", default_value="1.0", description="[s] before a restart"),
+        DeclareLaunchArgument("respawn_max_retries", default_value="3", description="restarts per node at most"),
         OpaqueFunction(function=_graph),
     ])

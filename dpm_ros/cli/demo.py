@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from dpm_ros.experiments.control_experiments import controller_params
     from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
     from dpm_ros.experiments.plots import plot_closed_loop
+    from dpm_ros.graph.env import describe_dds, session_env
     from dpm_ros.track import load_track
 
     if args.laps < 1:
@@ -58,11 +59,14 @@ def run(args: argparse.Namespace) -> int:
     if args.samples:
         ctrl["samples"] = int(args.samples)
     max_time = 60.0 * args.laps
+    env = session_env()       # the user's exported DDS settings, else an isolated local domain
     print(f"demo: {args.controller.upper()} on the circle (R 20 m) at μ {args.mu:g}, {args.laps} laps, lockstep ROS graph")
+    print(f"demo: DDS {describe_dds(env)}")
     t0 = time.monotonic()
     res = run_graph_closed_loop(GraphLoopConfig(track="circle", mu=args.mu, laps=args.laps, max_time=max_time,
                                                 controller=ctrl, estimator={} if ctrl["risk_aware"] else None,
-                                                bag=args.out / "bag", log_dir=args.out / "logs"), progress=True)
+                                                bag=args.out / "bag", log_dir=args.out / "logs", env=env),
+                                 progress=True)
     wall = time.monotonic() - t0
     track = load_track("circle", mu=args.mu)
     ok = res.laps_completed >= args.laps and not res.left_track

@@ -8,9 +8,22 @@ estimator, controller, recorder) drives whatever publishes odometry on the topic
 
 For machines without ``ros2 launch``; ``launch/drive.launch.py`` starts the same on a full ROS
 install.  Settings: ``config/up.yaml`` (``--config``), flags override it.  Node logs go to
-``--log-dir``; the DDS domain is this machine only (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``)
-with the ``ROS_DOMAIN_ID`` of the environment (or a free one), printed at start so other tools
+``--log-dir``.
+
+DDS: an exported ``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and ``ROS_STATIC_PEERS``
+are used as they are (a missing range is ``LOCALHOST``: this machine only); with none of them
+exported a free local domain is picked.  What is used is printed at start, so other tools
 (``ros2 topic echo``, Foxglove's bridge, your simulator) can join it.
+
+Supervision: the simulator starts once the controller itself reports ready (its latched
+``controller/status``, after compiling).  SIGINT, SIGTERM or SIGHUP (also with SIGINT ignored, as
+``dpm-ros up &`` in a script) stop every node: SIGINT to each, SIGKILL after 30 s; and each node
+gets SIGTERM if ``up`` itself is killed.  A node that dies is reported by name and exit code or
+signal; its commands stop, so the simulator's command timeout brakes the car, and the node is
+respawned per ``respawn`` in up.yaml (default: PI, estimator, controller, 3 times each, after 1 s;
+``--no-respawn``, ``--respawn-max``, ``--respawn-delay``); the loop resumes when its outputs come
+back.  A death past the limit, or of a node that is not respawned (simulator, recorder), stops the
+graph with exit status 1.
 """
 
 from __future__ import annotations
@@ -36,6 +49,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", type=Path, default=None,
                    help="model file for the controller (and the estimator with dpm/dpmr); default: the shipped one")
     p.add_argument("--log-dir", type=Path, default=Path("runs/up/logs"))
+    p.add_argument("--no-respawn", action="store_true", help="a node that dies stops the graph (no restart)")
+    p.add_argument("--respawn-max", type=int, default=None, help="restarts per node (default: up.yaml respawn.max_restarts)")
+    p.add_argument("--respawn-delay", type=float, default=None, help="[s wall] before a restart (default: up.yaml respawn.delay)")
     p.set_defaults(func=run)
 
 
@@ -49,7 +65,7 @@ def load_up_config(path: Path | None) -> dict:
         raise ValueError(f"run settings {path} do not exist")
     doc = yaml.safe_load(path.read_text()) or {}
     known = {"track", "mu", "controller", "mode", "record", "duration", "controller_params", "external",
-             "interface", "model"}
+             "interface", "model", "respawn"}
     unknown = set(doc) - known
     if unknown:
         raise ValueError(f"{path}: unknown keys {sorted(unknown)} (known: {sorted(known)})")
@@ -65,11 +81,93 @@ def settings_from(cfg: dict):
                          controller_params=dict(cfg.get("controller_params") or {}))
 
 
+#: [s wall] after SIGINT to every node, the last-resort SIGKILL (the recorder may be finalizing a bag)
+STOP_GRACE_S = 30.0
+#: [s wall] for the controller's ready report (torch.compile takes ~35 s on a quiet machine)
+READY_TIMEOUT_S = 300.0
+#: the probe's topics: the readiness report and each respawnable node's output (the loop resumed)
+PROBE_TOPICS = ("controller_status", "steering_cmd", "v_des", "pedal_cmd", "cornering_stiffness")
+OUTPUT_OF = {"smppi_controller": "steering_cmd", "pi_controller": "pedal_cmd", "dpm_estimator": "cornering_stiffness"}
+
+
+def respawn_policy(cfg: dict, args: argparse.Namespace):
+    from dataclasses import replace
+
+    from dpm_ros.graph.supervisor import RespawnPolicy
+
+    policy = RespawnPolicy.from_config(cfg.get("respawn"))
+    if getattr(args, "respawn_max", None) is not None:
+        policy = replace(policy, max_restarts=args.respawn_max)
+    if getattr(args, "respawn_delay", None) is not None:
+        policy = replace(policy, delay=args.respawn_delay)
+    if getattr(args, "no_respawn", False):
+        policy = replace(policy, nodes=())
+    return policy
+
+
+def ready_pid(probe) -> set[str]:
+    """pids of the controllers whose ready report the probe has seen."""
+    return {r.values.get("smppi_controller/ready/pid", "") for r in probe.records["controller_status"]
+            if r.values.get("smppi_controller/ready/ready") == "true"}
+
+
+def wait_until_ready(probe, graph, ctrl, timeout: float, log_dir) -> None:
+    """Spin until ``ctrl`` (the controller's NodeProcess) reports ready; a node dying meanwhile is an error."""
+    from dpm_ros.graph.supervisor import describe_exit
+
+    def done() -> bool:
+        return str(ctrl.pid) in ready_pid(probe) or any(not p.running() for p in graph.processes)
+
+    ok = probe.spin_until(done, timeout=timeout)
+    dead = [p for p in graph.processes if not p.running()]
+    if dead:
+        raise RuntimeError("; ".join(f"node {p.label} (pid {p.pid}) died during start-up: {describe_exit(p.returncode)}, "
+                                     f"log {p.log_path}" for p in dead))
+    if not ok:
+        raise RuntimeError(f"the controller (pid {ctrl.pid}) did not report ready within {timeout:.0f} s; "
+                           f"node logs in {log_dir}")
+
+
+def supervise(probe, graph, sup, t_end: float | None) -> str | None:
+    """The running graph: report deaths, respawn, say when a respawned node is ready and the loop
+    resumed.  Returns why the graph must stop (an error), or None at the normal end."""
+    announced = {str(p.pid) for p in graph.processes if p.label == "smppi_controller"}
+    last_seen: dict[str, float] = {}
+    resuming: dict[str, float] = {}
+    n_respawned = 0
+    while t_end is None or time.monotonic() < t_end:
+        probe.spin_for(0.2)
+        for key in PROBE_TOPICS:
+            recs = probe.records[key]
+            if recs and key != "controller_status":
+                last_seen[key] = recs[-1].wall
+                recs.clear()                 # bounded: only the latest arrival matters
+        for pid in ready_pid(probe) - announced:
+            announced.add(pid)
+            print(f"up: smppi_controller ready again (pid {pid})")
+        probe.records["controller_status"].clear()
+        why = sup.poll()
+        if why is not None:
+            return why
+        if sup.finished is not None:
+            return None
+        for label, when in sup.respawned[n_respawned:]:
+            resuming[label] = when
+        n_respawned = len(sup.respawned)
+        for label, since in list(resuming.items()):
+            keys = {OUTPUT_OF.get(label, "steering_cmd"), "steering_cmd"}
+            if all(last_seen.get(k, -1.0) > since for k in keys):
+                print(f"up: loop resumed ({', '.join(sorted(keys))} flowing again after the {label} respawn)")
+                del resuming[label]
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
-    from dpm_ros.graph.env import environment, session_env
+    from dpm_ros.graph.env import describe_dds, environment, session_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
     from dpm_ros.graph.stack import interface_of, start_stack
+    from dpm_ros.graph.supervisor import GraphStopped, Supervisor, describe_exit
     from dpm_ros.paths import config_file
 
     cfg = load_up_config(args.config)
@@ -82,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     if args.external:
         cfg["external"] = True
     settings = settings_from(cfg)
+    policy = respawn_policy(cfg, args)
     iface = interface_of(settings)
     duration = float(cfg.get("duration") or 0.0)
     env = session_env()
@@ -89,39 +188,51 @@ def run(args: argparse.Namespace) -> int:
              f"{'sim' if iface.external.use_sim_time else 'wall'} time, trigger {iface.external.controller_trigger})"
              if settings.external else f"{settings.track} (μ {cfg.get('mu')}), {cfg.get('mode', 'realtime')}")
     print(f"up: {settings.controller.upper()} on {where}, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, "
-          f"logs in {args.log_dir}; Ctrl-C stops")
-    with environment(env), GraphMonitor(topics=("steering_cmd", "v_des"), interface=iface) as probe, \
+          f"logs in {args.log_dir}; Ctrl-C, SIGTERM or SIGHUP stops")
+    print(f"up: DDS {describe_dds(env)}; {policy.describe()}")
+    why = None
+    with environment(env), GraphMonitor(topics=PROBE_TOPICS, interface=iface) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph:
-        procs = start_stack(graph, settings)
-        # our simulator starts once the controller is ready (it compiles first): no failsafe braking at t0
-        if not probe.wait_for_publishers(timeout=300.0):
-            raise RuntimeError(f"the controller did not come up within 300 s; node logs in {args.log_dir}")
-        if settings.record:
-            from dpm_ros.graph.stack import recorded_topics, recorder_follows
-
-            topics = recorded_topics(iface)
-            if not probe.spin_until(lambda: recorder_follows(probe, topics), timeout=60.0):
-                raise RuntimeError(f"the recorder did not subscribe to the running topics within 60 s; logs in {args.log_dir}")
-        watched = None
-        if settings.external:
-            print(f"up: controller ready; waiting for odometry on {iface.topics['odom'].absolute}")
-        else:
-            # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder)
-            readers = 2 + ("dpm_estimator" in procs) + bool(settings.record)
-            sim = {"mode": cfg.get("mode", "realtime"), "track": settings.track, "max_duration": duration,
-                   "wait_for_subscribers": readers, "wait_for_all_outputs": bool(settings.record)}
-            if settings.interface:
-                sim["interface"] = str(Path(settings.interface).resolve())
-            if cfg.get("mu") is not None:
-                sim["mu"] = float(cfg["mu"])
-            watched = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
-                                  params=sim)
-        t_end = time.monotonic() + duration if settings.external and duration > 0 else None
         try:
-            while all(p.running() for p in graph.processes) and (t_end is None or time.monotonic() < t_end):
-                time.sleep(0.2)
-        except KeyboardInterrupt:
-            print("up: stopping")
-        rcs = graph.stop_all(timeout=30.0)
-    print("up: exit codes " + ", ".join(f"{k} {v}" for k, v in rcs.items()))
-    return 0 if all(v in (0, None) for v in rcs.values()) else 1
+            procs = start_stack(graph, settings)
+            print("up: started " + ", ".join(f"{p.label} (pid {p.pid})" for p in graph.processes))
+            # our simulator starts once the controller itself says it is ready (it compiles first):
+            # no failsafe braking at t0, and no other publisher on the command topics can pass for it
+            ctrl = procs["smppi_controller"]
+            wait_until_ready(probe, graph, ctrl, READY_TIMEOUT_S, args.log_dir)
+            print(f"up: smppi_controller ready (pid {ctrl.pid})")
+            if settings.record:
+                from dpm_ros.graph.stack import recorded_topics, recorder_follows
+
+                topics = recorded_topics(iface)
+                if not probe.spin_until(lambda: recorder_follows(probe, topics), timeout=60.0):
+                    raise RuntimeError(f"the recorder did not subscribe to the running topics within 60 s; logs in {args.log_dir}")
+            finishers = ()
+            if settings.external:
+                print(f"up: waiting for odometry on {iface.topics['odom'].absolute}")
+            else:
+                # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder)
+                readers = 2 + ("dpm_estimator" in procs) + bool(settings.record)
+                sim = {"mode": cfg.get("mode", "realtime"), "track": settings.track, "max_duration": duration,
+                       "wait_for_subscribers": readers, "wait_for_all_outputs": bool(settings.record)}
+                if settings.interface:
+                    sim["interface"] = str(Path(settings.interface).resolve())
+                if cfg.get("mu") is not None:
+                    sim["mu"] = float(cfg["mu"])
+                sim_proc = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
+                                       params=sim)
+                print(f"up: started vehicle_simulator (pid {sim_proc.pid})")
+                finishers = ("vehicle_simulator",)     # its clean exit at max_duration ends the run
+            t_end = time.monotonic() + duration if settings.external and duration > 0 else None
+            sup = Supervisor(graph, policy, finishers=finishers)
+            why = supervise(probe, graph, sup, t_end)
+            if why is not None:
+                print(f"up: {why}; stopping the graph")
+        except GraphStopped as stop:
+            print(f"up: {stop} received; stopping every node (SIGINT, SIGKILL after {STOP_GRACE_S:g} s)")
+        rcs = graph.stop_all(timeout=STOP_GRACE_S)
+    print("up: exit codes " + ", ".join(f"{k} {v} ({describe_exit(v)})" for k, v in rcs.items()))
+    left = [p for p in graph.processes if p.running()]
+    if left:
+        print("up: still running: " + ", ".join(f"{p.label} pid {p.pid}" for p in left))
+    return 0 if why is None and all(v in (0, None) for v in rcs.values()) else 1

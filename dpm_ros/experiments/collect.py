@@ -42,13 +42,13 @@ def episode_meta(ep: Episode) -> dict:
 def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 60.0,
                    compression: str = "zstd") -> Path:
     """Drive and record one episode into ``out_dir / ep.name``; returns the bag directory."""
-    from dpm_ros.graph.env import environment, isolated_ros_env
+    from dpm_ros.graph.env import environment, session_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
     from dpm_ros.graph.stack import recorder_follows
 
     bag = out_dir / ep.name
-    env = isolated_ros_env()
+    env = session_env()     # the user's DDS settings, else an isolated local domain
     sim_params = {"mode": "lockstep", "track": ep.track, "max_duration": ep.duration,
                   "wait_for_subscribers": 3, "wait_for_all_outputs": True, "lockstep_timeout": 30.0}
     if ep.mu is not None:

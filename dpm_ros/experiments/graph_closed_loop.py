@@ -41,6 +41,8 @@ class GraphLoopConfig:
     bag: Path | None = None                            # record everything here
     log_dir: Path | None = None
     startup_timeout: float = 180.0                     # model load (+ torch.compile) included
+    env: dict | None = None                            # the nodes' environment; None: an isolated local domain
+                                                       # (parallel experiment runs must not share one)
 
 
 def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> ClosedLoopResult:
@@ -55,7 +57,7 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
         raise ValueError("risk_aware control needs the estimator (give estimator parameters)")
     log_dir = Path(cfg.log_dir or tempfile.mkdtemp(prefix="dpm_ros_loop_"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = isolated_ros_env()
+    env = dict(cfg.env) if cfg.env is not None else isolated_ros_env()
     topics = (*DEFAULT_TOPICS, "cornering_stiffness") if cfg.estimator is not None else DEFAULT_TOPICS
     n_sub = 3 + (cfg.estimator is not None) + (cfg.bag is not None)   # PI, controller, monitor (+ …)
     sim_params = {"mode": "lockstep", "track": cfg.track, "max_duration": cfg.max_time + 0.1,

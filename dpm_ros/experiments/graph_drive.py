@@ -69,7 +69,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     """Start the graph, drive ``cfg.duration`` simulated seconds, stop it, return the joined log."""
     import tempfile
 
-    from dpm_ros.graph.env import environment, isolated_ros_env
+    from dpm_ros.graph.env import environment, session_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
 
@@ -78,7 +78,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
                          f"(driver {cfg.driver!r}, profile {getattr(cfg.profile, 'name', None)!r})")
     log_dir = Path(cfg.log_dir or tempfile.mkdtemp(prefix="dpm_ros_drive_"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = isolated_ros_env()
+    env = session_env()     # the user's DDS settings, else an isolated local domain
     n_steps = round(cfg.duration / 0.1)
     sim_params = {
         "mode": "lockstep",

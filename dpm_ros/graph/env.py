@@ -65,11 +65,59 @@ def isolated_ros_env(domain_id: int | None = None, base: Mapping[str, str] | Non
 _MARKER = "DPM_ROS_ISOLATED_DOMAIN"
 
 
+#: The DDS settings a user may export; any of them set means "my settings", none means "isolate me".
+DDS_VARS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")
+DISCOVERY_RANGES = ("OFF", "LOCALHOST", "SUBNET", "SYSTEM_DEFAULT")
+
+
+def user_ros_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment for the nodes of a user-facing command: the user's DDS settings rule.
+
+    An exported ``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and ``ROS_STATIC_PEERS`` are
+    kept as they are (so ``ros2 topic list`` in the same shell, or a simulator on another machine,
+    sees the graph); a missing discovery range becomes ``LOCALHOST`` (our commands never widen
+    discovery by themselves) and a missing domain ROS's default 0.  Only when none of the three is
+    set does it pick an isolated local domain (:func:`isolated_ros_env`).  A bad value is a ValueError.
+    """
+    src = dict(os.environ if base is None else base)
+    exported = {k: src[k].strip() for k in DDS_VARS if src.get(k, "").strip()}
+    if not exported:
+        return isolated_ros_env(base=src)
+    env = {k: v for k, v in src.items() if k not in DDS_VARS}
+    env.update(exported)
+    domain = env.setdefault("ROS_DOMAIN_ID", "0")
+    if not domain.isdigit() or not 0 <= int(domain) <= DOMAIN_RANGE[1]:
+        raise ValueError(f"ROS_DOMAIN_ID={domain!r} is not a DDS domain id (0 to {DOMAIN_RANGE[1]})")
+    rng = env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if rng not in DISCOVERY_RANGES:
+        raise ValueError(f"ROS_AUTOMATIC_DISCOVERY_RANGE={rng!r} is not one of {', '.join(DISCOVERY_RANGES)}")
+    prefixes = [x for x in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if x]
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([sys.prefix, *(x for x in prefixes if x != sys.prefix)])
+    env["PYTHONUNBUFFERED"] = "1"
+    env["RCUTILS_COLORIZED_OUTPUT"] = "0"
+    return env
+
+
+def describe_dds(env: Mapping[str, str], base: Mapping[str, str] | None = None) -> str:
+    """One line saying which DDS settings ``env`` uses and where each came from (printed at start)."""
+    src = os.environ if base is None else base
+    parts = []
+    for key in DDS_VARS:
+        value = env.get(key, "")
+        if key == "ROS_STATIC_PEERS" and not value:
+            continue
+        origin = "exported" if src.get(key, "").strip() == value and value else (
+            "isolated, picked" if key == "ROS_DOMAIN_ID" and not any(src.get(k, "").strip() for k in DDS_VARS)
+            else "default")
+        parts.append(f"{key}={value} ({origin})")
+    return ", ".join(parts)
+
+
 def session_env() -> dict[str, str]:
-    """This process's environment if :func:`apply_isolated_env` set it up, else a fresh isolated one."""
+    """This process's environment if :func:`apply_isolated_env` set it up (tests), else :func:`user_ros_env`."""
     if os.environ.get(_MARKER) and os.environ.get(_MARKER) == os.environ.get("ROS_DOMAIN_ID"):
         return dict(os.environ)
-    return isolated_ros_env()
+    return user_ros_env()
 
 
 def apply_isolated_env() -> dict[str, str]:

@@ -126,6 +126,7 @@ TOPICS: dict[str, tuple[str, type]] = {
     "wheels": (c.TOPIC_GT_WHEELS, JointState),
     "vehicle_status": (c.TOPIC_GT_STATUS, DiagnosticArray),
     "cornering_stiffness": (c.TOPIC_EST_STIFFNESS, Vector3Stamped),
+    "controller_status": ("controller/status", DiagnosticArray),     # latched: transient-local reader
 }
 GROUND_TRUTH = ("front_axle_wrench", "rear_axle_wrench", "slip_angles", "wheels", "vehicle_status")
 DEFAULT_TOPICS = ("odom", "pedal_cmd", "steering_cmd", "v_des", "actuators", *GROUND_TRUTH)
@@ -169,6 +170,10 @@ class GraphMonitor(Node):
         for key in topics:
             topic, msg_type = TOPICS[key]
             q = c.CLOCK_QOS if key == "clock" else (qos or c.STATE_QOS)
+            if key == "controller_status":
+                from dpm_ros.interface import DEFAULT_TOPICS
+
+                q = c.qos_profile(DEFAULT_TOPICS[key])
             if interface is not None and key in interface.topics:
                 topic = interface.name(key)
                 q = qos or c.qos_profile(interface.topics[key])
@@ -238,6 +243,12 @@ class GraphMonitor(Node):
     @staticmethod
     def _rec_vehicle_status(msg: DiagnosticArray, wall: float) -> StatusRecord:
         return StatusRecord(c.stamp_to_ns(msg.header.stamp), c.status_dict(msg), wall)
+
+    @staticmethod
+    def _rec_controller_status(msg: DiagnosticArray, wall: float) -> StatusRecord:
+        """Values of every status by ``name/key`` (e.g. ``smppi_controller/ready/pid``)."""
+        values = {f"{st.name}/{kv.key}": kv.value for st in msg.status for kv in st.values}
+        return StatusRecord(c.stamp_to_ns(msg.header.stamp), values, wall)
 
     def __getattr__(self, key: str) -> Any:
         records = self.__dict__.get("records")

@@ -2,7 +2,10 @@
 
 Each node runs in its own process group (so a signal reaches the re-executed interpreter and any
 children), with one log file holding its stdout and stderr.  :class:`NodeGraph` is a context manager
-that stops everything it started on exit: SIGINT to every group, wait, then SIGKILL.
+that stops everything it started on exit: SIGINT to every group, wait (10 s unless told), then
+SIGKILL.  Inside the block SIGINT, SIGTERM and SIGHUP to this process raise
+:class:`~dpm_ros.graph.supervisor.GraphStopped` (also when the shell started it with SIGINT
+ignored), and on Linux each node gets SIGTERM if this process dies, even by SIGKILL.
 
     with NodeGraph(env=isolated_ros_env()) as graph:   # or NodeGraph() in a test session
         sim = graph.start("vehicle_simulator", params_files=[cfg], params={"mode": "lockstep"})
@@ -102,17 +105,34 @@ def _default_stop_signals() -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    """Linux: the node gets SIGTERM (a clean stop) when the process that started it dies, even by
+    SIGKILL, so a killed supervisor leaves no node driving the car (``prctl(PR_SET_PDEATHSIG)``)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)   # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 class NodeProcess:
     """One started node: its Popen, process group and log file."""
 
     def __init__(self, label: str, argv: list[str], log_path: Path, env: Mapping[str, str],
-                 cwd: str | os.PathLike[str] | None = None) -> None:
+                 cwd: str | os.PathLike[str] | None = None, append: bool = False) -> None:
         self.label = label
         self.argv = argv
         self.log_path = log_path
-        self._log = open(log_path, "wb")  # noqa: SIM115 - closed in wait()/stop()
+        self.env = dict(env)
+        self.cwd = cwd
+        self._log = open(log_path, "ab" if append else "wb")  # noqa: SIM115 - closed in wait()/stop()
         self.popen = subprocess.Popen(
             argv, env=dict(env), cwd=cwd, stdin=subprocess.DEVNULL, stdout=self._log,
             stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_default_stop_signals,
@@ -192,7 +212,9 @@ class NodeGraph:
         self.log_dir = Path(tempfile.mkdtemp(prefix="dpm_ros_graph_") if log_dir is None else log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.cwd = cwd
-        self.processes: list[NodeProcess] = []
+        self.processes: list[NodeProcess] = []   # the current process of each label
+        self.exited: list[NodeProcess] = []      # processes replaced by respawn()
+        self._signals: Any = None
 
     def start(self, executable: str, *, label: str | None = None, env: Mapping[str, str] | None = None,
               **kwargs: Any) -> NodeProcess:
@@ -206,6 +228,18 @@ class NodeGraph:
             label = f"{base}_{i}"
         proc = NodeProcess(label, argv, self.log_dir / f"{label}.log", {**self.env, **(env or {})}, self.cwd)
         self.processes.append(proc)
+        return proc
+
+    def respawn(self, label: str) -> NodeProcess:
+        """Start ``label``'s node again with the same argv and environment (its log file goes on);
+        the exited process moves to ``exited``."""
+        i, old = next((i, p) for i, p in enumerate(self.processes) if p.label == label)
+        if old.running():
+            raise RuntimeError(f"{label} is still running (pid {old.pid})")
+        old.wait(0)
+        proc = NodeProcess(label, old.argv, old.log_path, old.env, old.cwd, append=True)
+        self.exited.append(old)
+        self.processes[i] = proc
         return proc
 
     def stop_all(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> dict[str, int]:
@@ -229,7 +263,16 @@ class NodeGraph:
         return {p.label: p.log() for p in self.processes}
 
     def __enter__(self) -> NodeGraph:
+        from dpm_ros.graph.supervisor import StopSignals
+
+        # SIGINT/SIGTERM/SIGHUP to this process end the block (GraphStopped), so every node stops
+        self._signals = StopSignals().install()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.stop_all()
+        try:
+            self.stop_all()
+        finally:
+            if self._signals is not None:
+                self._signals.restore()
+                self._signals = None

@@ -10,7 +10,9 @@ to the law's v_min, the cautious fallback).  Friction is unknown to it: it never
 
 Also publishes the predicted trajectory (``controller/predicted_path``, nav_msgs/Path in ``map``),
 optionally a subsample of rollouts and the track edges (visualization_msgs/MarkerArray), and
-``controller/diagnostics`` (cycle time, min cost, effective sample size, v_ref).  Parameters are
+``controller/diagnostics`` (cycle time, min cost, effective sample size, v_ref), and once it is
+ready (model compiled and warm, subscribed) one latched ``controller/status`` report with
+``ready: true`` and its pid, which ``dpm-ros up`` waits for.  Parameters are
 validated on change; the sampling and cost parameters apply from the next iteration.
 """
 
@@ -203,6 +205,26 @@ class SmppiControllerNode(Node):
         mode = "DPM-R (risk-aware v_ref)" if self.risk_aware else f"fixed v_ref {p['v_ref']:g} m/s"
         self.get_logger().info(f"SMPPI K={p['samples']} T={p['horizon']} on {self.track.name}; model {self.where}; "
                                f"{mode}; trigger {self.trigger}")
+        # ---- readiness report: dpm-ros up waits for this (its pid) before it starts the simulator ----
+        self.pub_status = io.pub(DiagnosticArray, "controller_status")   # transient local: latched
+        self.pub_status.publish(self._ready_status())
+
+    def _ready_status(self) -> DiagnosticArray:
+        """``controller/status``: one latched report once the model step is compiled (or eager) and
+        warm and the subscriptions exist — the controller itself saying it can answer odometry."""
+        import os
+
+        p = self.params
+        diag = DiagnosticArray()
+        diag.header.stamp = self.get_clock().now().to_msg()
+        compiled = "eager" if not p["compile"] else ("true" if getattr(self, "compiled", False) else "failed, eager")
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{NODE_NAME}/ready", hardware_id="dpm_ros",
+                              message="ready")
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            ("ready", "true"), ("pid", os.getpid()), ("compiled", compiled), ("model", self.where),
+            ("samples", p["samples"]), ("horizon", p["horizon"]), ("trigger", self.trigger))]
+        diag.status = [st]
+        return diag
 
     def _on_change(self, names: set[str]) -> None:
         from dpm_ros.mppi.settings import build_costs, risk_law, smppi_config

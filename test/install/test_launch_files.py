@@ -79,9 +79,14 @@ def test_drive_launch_external_starts_no_simulator_and_follows_the_interface(mon
 
     mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
     base = dict(controller="dpmr", track="circle", mu="0.5", mode="realtime", record="false", bag="b",
-                external="false", interface="", model="")
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
     assert [n.kw["executable"] for n in mod._graph(base)] == [
         "vehicle_simulator", "pi_controller", "dpm_estimator", "smppi_controller"]
+    # respawned as under `dpm-ros up`: PI, estimator, controller, never the simulator
+    assert {n.kw["executable"]: (n.kw.get("respawn"), n.kw.get("respawn_max_retries")) for n in mod._graph(base)} == {
+        "vehicle_simulator": (None, None), "pi_controller": (True, 3), "dpm_estimator": (True, 3),
+        "smppi_controller": (True, 3)}
+    assert not any(n.kw.get("respawn") for n in mod._graph({**base, "respawn": "false"}))
     f = tmp_path / "sim.yaml"
     f.write_text(yaml.safe_dump({"topics": {"odom": "/sim/odom"},
                                  "external": {"speed_command": "v_des", "use_sim_time": False}}))

@@ -1,0 +1,166 @@
+"""Supervising a node graph without ROS: stop signals, how a node ended, and respawn with a limit.
+
+``dpm-ros up`` (and every runner that uses :class:`~dpm_ros.graph.processes.NodeGraph`) owns the
+nodes it starts: a stop signal to it stops them all, and a node that dies is reported by name and
+exit (code or signal) and started again per a :class:`RespawnPolicy` — as launch_ros's
+``respawn``/``respawn_delay`` do, but with a limit.  While a node is down the car is not driven:
+our simulator's ``command_timeout`` brakes it (failsafe braking), and in lockstep it steps only
+every ``lockstep_timeout`` until commands come back.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class GraphStopped(KeyboardInterrupt):
+    """A stop signal reached the supervising process; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+    @property
+    def exit_status(self) -> int:
+        """The shell's convention for a process ended by this signal (130, 143, 129)."""
+        return 128 + self.signum
+
+
+class StopSignals:
+    """SIGINT, SIGTERM and SIGHUP raise :class:`GraphStopped` once (later ones during the stop are
+    only counted), also when the process was started with SIGINT ignored (``cmd &`` in a script).
+
+    Installed only on the main thread (elsewhere Python cannot install handlers: a no-op)."""
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self._previous: dict[int, Any] = {}
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.received.append(signum)
+        if len(self.received) == 1:
+            raise GraphStopped(signum)
+
+    def install(self) -> StopSignals:
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for sig in STOP_SIGNALS:
+            self._previous[sig] = signal.signal(sig, self)
+        return self
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+
+def describe_exit(rc: int | None) -> str:
+    """``rc`` of a Popen in words: 'exit code 1', 'killed by SIGKILL', 'exited cleanly (0)'."""
+    if rc is None:
+        return "still running"
+    if rc < 0:
+        try:
+            return f"killed by {signal.Signals(-rc).name}"
+        except ValueError:
+            return f"killed by signal {-rc}"
+    return "exited cleanly (0)" if rc == 0 else f"exit code {rc}"
+
+
+@dataclass(frozen=True)
+class RespawnPolicy:
+    """Which nodes come back after they die, how often at most, and after how long.
+
+    ``nodes``: labels to respawn (the simulator is the car and the recorder's bag would not go on:
+    neither is respawned by default); ``max_restarts``: per node over the whole run, then the graph
+    stops with an error; ``delay``: wall seconds before the restart (launch_ros ``respawn_delay``)."""
+
+    nodes: tuple[str, ...] = ("pi_controller", "dpm_estimator", "smppi_controller")
+    max_restarts: int = 3
+    delay: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.max_restarts, bool) or not isinstance(self.max_restarts, int) or not 0 <= self.max_restarts <= 1000:
+            raise ValueError(f"respawn max_restarts must be an integer in [0, 1000], got {self.max_restarts!r}")
+        if not isinstance(self.delay, (int, float)) or isinstance(self.delay, bool) or not 0.0 <= float(self.delay) <= 3600.0:
+            raise ValueError(f"respawn delay must be in [0, 3600] s, got {self.delay!r}")
+
+    @classmethod
+    def from_config(cls, doc: Any) -> RespawnPolicy:
+        """From up.yaml's ``respawn:`` block ({enabled, nodes, max_restarts, delay}); false = off."""
+        if doc is None or doc is True:
+            return cls()
+        if doc is False:
+            return cls(nodes=())
+        if not isinstance(doc, dict):
+            raise ValueError(f"respawn must be a mapping {{enabled, nodes, max_restarts, delay}}, got {doc!r}")
+        unknown = set(doc) - {"enabled", "nodes", "max_restarts", "delay"}
+        if unknown:
+            raise ValueError(f"respawn: unknown keys {sorted(unknown)} (known: enabled, nodes, max_restarts, delay)")
+        nodes = doc.get("nodes", cls.nodes)
+        if isinstance(nodes, str) or not all(isinstance(n, str) for n in nodes or ()):
+            raise ValueError(f"respawn nodes must be a list of node names, got {nodes!r}")
+        if doc.get("enabled", True) is False:
+            nodes = ()
+        return cls(nodes=tuple(nodes or ()), max_restarts=doc.get("max_restarts", cls.max_restarts),
+                   delay=doc.get("delay", cls.delay))
+
+    def describe(self) -> str:
+        if not self.nodes or not self.max_restarts:
+            return "respawn off"
+        return f"respawn {', '.join(self.nodes)} up to {self.max_restarts}× after {self.delay:g} s"
+
+
+class Supervisor:
+    """Watches a NodeGraph: reports each death by name and exit, respawns per ``policy``.
+
+    ``poll()`` is called from the supervising loop; it returns why the graph must end (a node that
+    died and is not respawned, or the respawn limit), else None.  ``finishers``: labels whose clean
+    exit (0) is the normal end of a run (the simulator's ``max_duration``).
+    """
+
+    def __init__(self, graph: Any, policy: RespawnPolicy, *, say: Callable[[str], None] = print,
+                 finishers: Iterable[str] = (), clock: Callable[[], float] = time.monotonic) -> None:
+        self.graph = graph
+        self.policy = policy
+        self.say = say
+        self.finishers = set(finishers)
+        self.clock = clock
+        self.restarts: dict[str, int] = {}
+        self.pending: dict[str, float] = {}       # label -> when to restart
+        self.respawned: list[tuple[str, float]] = []   # (label, clock) of each restart
+        self.finished: str | None = None
+
+    def poll(self) -> str | None:
+        now = self.clock()
+        for proc in list(self.graph.processes):
+            rc = proc.returncode
+            if rc is None or proc.label in self.pending:
+                continue
+            if proc.label in self.finishers and rc == 0:
+                self.finished = proc.label
+                return None
+            how = describe_exit(rc)
+            done = self.restarts.get(proc.label, 0)
+            if proc.label not in self.policy.nodes or done >= self.policy.max_restarts:
+                why = ("not respawned" if proc.label not in self.policy.nodes
+                       else f"respawn limit {self.policy.max_restarts} reached")
+                return f"node {proc.label} (pid {proc.pid}) died: {how}; {why}; log {proc.log_path}"
+            self.say(f"up: node {proc.label} (pid {proc.pid}) died: {how}; its commands stop, so the car brakes "
+                     f"(simulator command_timeout); respawn {done + 1}/{self.policy.max_restarts} in "
+                     f"{self.policy.delay:g} s; log {proc.log_path}")
+            self.pending[proc.label] = now + float(self.policy.delay)
+        for label, when in list(self.pending.items()):
+            if now >= when:
+                new = self.graph.respawn(label)
+                self.restarts[label] = self.restarts.get(label, 0) + 1
+                del self.pending[label]
+                self.respawned.append((label, now))
+                self.say(f"up: {label} respawned (pid {new.pid})")
+        return None

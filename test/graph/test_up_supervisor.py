@@ -1,0 +1,207 @@
+"""``dpm-ros up`` as a user runs it: a subprocess that is signalled, whose nodes are SIGKILLed.
+
+It must own its graph: every stop signal (SIGINT also when started with SIGINT ignored, as
+``dpm-ros up &`` does; SIGTERM; SIGHUP) stops every node and leaves no process; a node that dies is
+reported by name and signal, respawned, and the loop resumes; the simulator starts only once the
+controller itself reports ready; and an exported ROS_DOMAIN_ID is the domain the graph runs on.
+Lockstep, the controller eager with a small K, so that a run is quick.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dpm_ros.graph.env import environment, pick_domain_id
+
+START_TIMEOUT = 240.0     # [s wall] four nodes import torch/rclpy at once on a loaded 2-core machine
+STOP_TIMEOUT = 60.0       # [s wall] up's own grace is 30 s per node group, all at once
+
+
+def write_config(tmp_path: Path, **extra) -> Path:
+    cfg = tmp_path / "up.yaml"
+    doc = {"track": "circle", "mu": 0.6, "controller": "dpmr", "mode": "lockstep", "duration": 0.0,
+           "controller_params": {"samples": 16, "horizon": 5, "compile": False}, **extra}
+    cfg.write_text(yaml.safe_dump(doc))
+    return cfg
+
+
+class Up:
+    """``dpm-ros up`` in its own session; stdout in a file; its nodes' pids from its 'started' lines."""
+
+    def __init__(self, tmp_path: Path, cfg: Path, env: dict | None = None, ignore_sigint: bool = False,
+                 args: tuple[str, ...] = ()) -> None:
+        self.out = tmp_path / "up.out"
+        self.logs = tmp_path / "logs"
+        exe = Path(sys.prefix) / "bin" / "dpm-ros"
+        argv = [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
+
+        def pre() -> None:
+            if ignore_sigint:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+        with open(self.out, "w") as out:
+            self.proc = subprocess.Popen([*argv, "up", "--config", str(cfg), "--log-dir", str(self.logs), *args],
+                                         env=dict(os.environ if env is None else env), stdout=out,
+                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                         start_new_session=True, preexec_fn=pre)
+
+    def text(self) -> str:
+        return self.out.read_text(errors="replace")
+
+    def wait_for(self, pattern: str, timeout: float = START_TIMEOUT, after: int = 0) -> re.Match:
+        deadline = time.monotonic() + timeout
+        while True:
+            m = re.compile(pattern).search(self.text(), after)
+            if m:
+                return m
+            assert self.proc.poll() is None or re.compile(pattern).search(self.text(), after), \
+                f"up exited {self.proc.returncode} before {pattern!r}:\n{self.text()[-4000:]}"
+            assert time.monotonic() < deadline, f"no {pattern!r} within {timeout:.0f} s:\n{self.text()[-4000:]}"
+            time.sleep(0.1)
+
+    def pids(self) -> dict[str, int]:
+        """label -> pid of every node up started (respawns included, latest last)."""
+        out: dict[str, list[int]] = {}
+        for label, pid in re.findall(r"(\w+) (?:\(pid |respawned \(pid )(\d+)\)", self.text()):
+            out.setdefault(label, []).append(int(pid))
+        return {k: v[-1] for k, v in out.items()}
+
+    def all_pids(self) -> set[int]:
+        return {int(p) for p in re.findall(r"\(pid (\d+)\)", self.text())}
+
+    def cleanup(self) -> None:
+        for pid in {self.proc.pid, *self.all_pids()}:     # process groups: each node leads its own
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        if self.proc.poll() is None:
+            self.proc.wait(10)
+
+
+def alive(pid: int) -> bool:
+    """A process or process group ``pid`` still exists (a zombie counts as gone)."""
+    try:
+        os.killpg(pid, 0)
+        return True
+    except ProcessLookupError:
+        pass
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def assert_nothing_left(up: Up) -> None:
+    pids = up.all_pids()
+    assert len(pids) >= 4, up.text()
+    left = {p for p in pids if alive(p)}
+    assert not left, f"still running after up exited: {left}\n{up.text()[-3000:]}"
+
+
+@pytest.fixture()
+def run_up(tmp_path):
+    started: list[Up] = []
+
+    def start(*a, **kw) -> Up:
+        started.append(Up(tmp_path, *a, **kw))
+        return started[-1]
+
+    yield start
+    for up in started:
+        up.cleanup()
+
+
+def wait_for_steps(mon, n: int, timeout: float = START_TIMEOUT) -> None:
+    from dpm_ros.graph.monitor import unique_by_stamp
+
+    assert mon.spin_until(lambda: len(unique_by_stamp(mon.odom)) >= n, timeout), f"{len(mon.odom)} odometry"
+
+
+def test_sigkilled_estimator_controller_and_pi_are_reported_respawned_and_the_loop_resumes(tmp_path, run_up):
+    from dpm_ros.graph.monitor import GraphMonitor
+
+    up = run_up(write_config(tmp_path, respawn={"max_restarts": 2, "delay": 0.5}), ignore_sigint=True)
+    with GraphMonitor(topics=("odom", "steering_cmd")) as mon:
+        up.wait_for(r"started vehicle_simulator \(pid \d+\)")
+        wait_for_steps(mon, 10)
+        pos = 0
+        for label in ("dpm_estimator", "smppi_controller", "pi_controller"):
+            pid = up.pids()[label]
+            os.kill(pid, signal.SIGKILL)
+            m = up.wait_for(rf"node {label} \(pid {pid}\) died: killed by SIGKILL", 60.0, pos)
+            m = up.wait_for(rf"{label} respawned \(pid (\d+)\)", 60.0, m.end())
+            t_respawn = time.monotonic()
+            m = up.wait_for(rf"loop resumed \([^)]*after the {label} respawn\)", START_TIMEOUT, m.end())
+            pos = m.end()
+            # commands flow again, seen by this process too
+            assert mon.spin_until(lambda: mon.steering_cmd and mon.steering_cmd[-1].wall > t_respawn, 60.0)
+        assert up.proc.poll() is None, up.text()
+        os.kill(up.proc.pid, signal.SIGINT)               # ignored at start, as with `&`: must still stop up
+        rc = up.proc.wait(STOP_TIMEOUT)
+    assert rc == 0, up.text()
+    assert "SIGINT received; stopping every node" in up.text()
+    assert_nothing_left(up)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_stop_signal_stops_every_node_on_the_exported_domain(tmp_path, run_up, sig):
+    """The exported ROS_DOMAIN_ID (no test-session marker: as a user's shell) is the graph's domain."""
+    from dpm_ros.graph.monitor import GraphMonitor
+
+    domain = pick_domain_id(lo=70, hi=79)
+    env = {k: v for k, v in os.environ.items() if k != "DPM_ROS_ISOLATED_DOMAIN"}
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    up = run_up(write_config(tmp_path), env=env)
+    with environment(env), GraphMonitor(topics=("odom",)) as mon:
+        up.wait_for(r"started vehicle_simulator")
+        assert f"ROS_DOMAIN_ID={domain} (exported)" in up.text()
+        wait_for_steps(mon, 5)
+        names = set(mon.get_node_names())
+        assert {"vehicle_simulator", "pi_controller", "dpm_estimator", "smppi_controller"} <= names, names
+    os.kill(up.proc.pid, sig)
+    rc = up.proc.wait(STOP_TIMEOUT)
+    assert rc == 0, up.text()
+    assert f"{signal.Signals(sig).name} received" in up.text()
+    assert_nothing_left(up)
+
+
+def test_simulator_waits_for_the_controllers_own_ready_report(tmp_path, run_up):
+    """Another publisher on the command topics is not the controller: a controller that never gets
+    ready (refused parameter) is reported by name, and no simulator is started."""
+    from geometry_msgs.msg import TwistStamped
+    from sensor_msgs.msg import JointState
+
+    from dpm_ros.graph.monitor import GraphMonitor
+    from dpm_ros.nodes import common as c
+
+    cfg = write_config(tmp_path, controller_params={"samples": 0, "compile": False})
+    with GraphMonitor(topics=()) as mon:
+        pubs = [mon.create_publisher(JointState, c.TOPIC_STEERING, c.STATE_QOS),
+                mon.create_publisher(TwistStamped, c.TOPIC_V_DES, c.STATE_QOS)]
+        up = run_up(cfg)
+        deadline = time.monotonic() + START_TIMEOUT
+        while up.proc.poll() is None and time.monotonic() < deadline:
+            mon.spin_once(0.1)
+        assert pubs and up.proc.poll() is not None, up.text()
+    assert up.proc.returncode != 0
+    assert re.search(r"node smppi_controller \(pid \d+\) died during start-up: exit code 2", up.text()), up.text()
+    assert "vehicle_simulator" not in up.text()
+    assert not (up.logs / "vehicle_simulator.log").exists()
+    assert_nothing_left_of(up, ("pi_controller", "dpm_estimator", "smppi_controller"))
+
+
+def assert_nothing_left_of(up: Up, labels) -> None:
+    pids = up.pids()
+    assert set(labels) <= set(pids), up.text()
+    assert not {p for p in pids.values() if alive(p)}, up.text()
