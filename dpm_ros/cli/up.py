@@ -43,12 +43,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("realtime", "lockstep"), default=None)
     p.add_argument("--record", type=Path, default=None, help="bag directory")
     p.add_argument("--duration", type=float, default=None,
-                   help="[s sim; wall with --external] 0 = until Ctrl-C")
+                   help="[s sim; with --external: wall seconds from 'controller ready', whenever your "
+                        "simulator starts] 0 = until Ctrl-C")
     p.add_argument("--external", action="store_true", help="drive an external simulator (no vehicle_simulator)")
     p.add_argument("--interface", type=Path, default=None, help="topic contract YAML (default: config/interface.yaml)")
     p.add_argument("--model", type=Path, default=None,
                    help="model file for the controller (and the estimator with dpm/dpmr); default: the shipped one")
     p.add_argument("--log-dir", type=Path, default=Path("runs/up/logs"))
+    p.add_argument("--set", action="append", default=None, metavar="NODE.PARAM=VALUE",
+                   help="a node parameter for this run, e.g. smppi_controller.samples=512 or "
+                        "dpm_estimator.c_alpha_threshold=90000 (repeatable; wins over --params-file)")
+    p.add_argument("--params-file", type=Path, default=None,
+                   help="params overlay YAML '<node>: {ros__parameters: {...}}' applied over the shipped node files")
+    p.add_argument("--report", type=Path, default=None,
+                   help="score the drive from odometry (laps, tracking RMSE, mean speed, time out of lane, "
+                        "deadline misses) against --track and write it here (.json or .yaml)")
     p.add_argument("--no-respawn", action="store_true", help="a node that dies stops the graph (no restart)")
     p.add_argument("--respawn-max", type=int, default=None, help="restarts per node (default: up.yaml respawn.max_restarts)")
     p.add_argument("--respawn-delay", type=float, default=None, help="[s wall] before a restart (default: up.yaml respawn.delay)")
@@ -79,6 +88,50 @@ def settings_from(cfg: dict):
                          model=str(cfg.get("model") or ""), interface=str(cfg.get("interface") or ""),
                          external=bool(cfg.get("external", False)), record=str(cfg.get("record") or ""),
                          controller_params=dict(cfg.get("controller_params") or {}))
+
+
+def with_overrides(settings, args: argparse.Namespace):
+    """``--params-file`` then ``--set`` per-node parameters, checked against the nodes' declarations."""
+    from dataclasses import replace
+
+    from dpm_ros.graph.overrides import check, load_overlay, merge, parse_set
+
+    layers = [load_overlay(args.params_file)] if getattr(args, "params_file", None) else []
+    layers.append(parse_set(getattr(args, "set", None)))
+    over = check(merge(*layers))
+    if settings.external and "vehicle_simulator" in over:
+        raise ValueError("vehicle_simulator parameters do not apply with --external (your simulator is not ours)")
+    return replace(settings, node_params=over) if over else settings
+
+
+def report_recorder(args: argparse.Namespace, iface):
+    """The ``--report`` recorder (odometry and commands in a thread of its own), or a null context."""
+    import contextlib
+
+    if not getattr(args, "report", None):
+        return contextlib.nullcontext()
+    from dpm_ros.experiments.drive_report import DriveReportRecorder
+
+    return DriveReportRecorder(iface)
+
+
+def write_drive_report(report, settings, cfg: dict, args: argparse.Namespace) -> None:
+    """Score the recorded odometry against ``--track`` and write ``--report`` (also printed)."""
+    from dpm_ros.evaluation.drive_score import format_score
+    from dpm_ros.experiments.drive_report import write_report
+    from dpm_ros.provenance import command_line
+    from dpm_ros.track import load_track
+
+    try:
+        score = report.score(load_track(settings.track))
+    except ValueError as err:
+        print(f"up: no report: {err}")
+        return
+    meta = {"command": command_line(getattr(args, "argv", [])), "controller": settings.controller,
+            "track": settings.track, "external": settings.external, "model": settings.model or "shipped",
+            "mu": None if settings.external else cfg.get("mu"), "node_params": settings.node_params}
+    path = write_report(args.report, score, meta)
+    print(f"up: report {path}: {format_score(score)}")
 
 
 #: [s wall] after SIGINT to every node, the last-resort SIGKILL (the recorder may be finalizing a bag)
@@ -179,7 +232,7 @@ def run(args: argparse.Namespace) -> int:
             cfg[key] = str(getattr(args, key))
     if args.external:
         cfg["external"] = True
-    settings = settings_from(cfg)
+    settings = with_overrides(settings_from(cfg), args)
     policy = respawn_policy(cfg, args)
     iface = interface_of(settings)
     duration = float(cfg.get("duration") or 0.0)
@@ -192,7 +245,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"up: DDS {describe_dds(env)}; {policy.describe()}")
     why = None
     with environment(env), GraphMonitor(topics=PROBE_TOPICS, interface=iface) as probe, \
-            NodeGraph(env=env, log_dir=args.log_dir) as graph:
+            NodeGraph(env=env, log_dir=args.log_dir) as graph, report_recorder(args, iface) as report:
         try:
             procs = start_stack(graph, settings)
             print("up: started " + ", ".join(f"{p.label} (pid {p.pid})" for p in graph.processes))
@@ -201,6 +254,8 @@ def run(args: argparse.Namespace) -> int:
             ctrl = procs["smppi_controller"]
             wait_until_ready(probe, graph, ctrl, READY_TIMEOUT_S, args.log_dir)
             print(f"up: smppi_controller ready (pid {ctrl.pid})")
+            if report is not None:
+                report.restart()            # the report (like --duration) counts from "controller ready"
             if settings.record:
                 from dpm_ros.graph.stack import recorded_topics, recorder_follows
 
@@ -220,7 +275,7 @@ def run(args: argparse.Namespace) -> int:
                 if cfg.get("mu") is not None:
                     sim["mu"] = float(cfg["mu"])
                 sim_proc = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
-                                       params=sim)
+                                       params={**sim, **settings.node_params.get("vehicle_simulator", {})})
                 print(f"up: started vehicle_simulator (pid {sim_proc.pid})")
                 finishers = ("vehicle_simulator",)     # its clean exit at max_duration ends the run
             t_end = time.monotonic() + duration if settings.external and duration > 0 else None
@@ -232,6 +287,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"up: {stop} received; stopping every node (SIGINT, SIGKILL after {STOP_GRACE_S:g} s)")
         rcs = graph.stop_all(timeout=STOP_GRACE_S)
     print("up: exit codes " + ", ".join(f"{k} {v} ({describe_exit(v)})" for k, v in rcs.items()))
+    if report is not None:
+        write_drive_report(report, settings, cfg, args)
     left = [p for p in graph.processes if p.running()]
     if left:
         print("up: still running: " + ", ".join(f"{p.label} pid {p.pid}" for p in left))

@@ -24,6 +24,8 @@ class StackSettings:
     external: bool = False              # no vehicle_simulator of ours: settings from the interface's external block
     record: str = ""                    # bag directory ('' = none)
     controller_params: dict[str, Any] = field(default_factory=dict)
+    #: per-node overrides applied last, {label: {param: value}} (``up --set`` / ``--params-file``)
+    node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.controller not in ("dpmr", "dpm", "ffnn"):
@@ -111,14 +113,16 @@ def start_stack(graph: Any, settings: StackSettings, *, recorder_params: dict[st
             "bag_recorder", params_files=[config_file("bag_recorder.yaml")],
             params={"output": str(settings.record), "compression": "zstd", "topics": recorded_topics(iface),
                     **({"use_sim_time": iface.external.use_sim_time} if settings.external else {}),
-                    **(recorder_params or {})})
+                    **(recorder_params or {}), **settings.node_params.get("bag_recorder", {})})
     if pi_needed(settings, iface):
         procs["pi_controller"] = graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")],
-                                             params=pi_node_params(settings, iface))
-    ctrl = controller_node_params(settings, iface)
+                                             params={**pi_node_params(settings, iface),
+                                                     **settings.node_params.get("pi_controller", {})})
+    ctrl = {**controller_node_params(settings, iface), **settings.node_params.get("smppi_controller", {})}
     if ctrl.get("risk_aware"):
         procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=[config_file("dpm_estimator.yaml")],
-                                             params=estimator_node_params(settings, iface))
+                                             params={**estimator_node_params(settings, iface),
+                                                     **settings.node_params.get("dpm_estimator", {})})
     procs["smppi_controller"] = graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")],
                                             params=ctrl)
     return procs
