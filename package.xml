@@ -20,10 +20,28 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <!-- launch/*.launch.py and `ros2 launch dpm_ros ...` -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- Python libraries: rosdep keys of rosdistro's rosdep/python.yaml.  python3-torch installs the
+       distribution's torch (apt python3-torch); the tested version is the pip wheel torch==2.13.0
+       (setup.py, README: "pip install torch==2.13.0", the CPU wheel).  python3-numba resolves on
+       Debian/Ubuntu only.  mcap-ros2-support is a pip key on every platform (no distro package)
+       and brings the `mcap` library (with zstandard and lz4), which have no keys of their own. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -19,6 +19,34 @@ REQUIRED_EXEC_DEPENDS = {
 }
 INTERFACE_SUBMODULES = {"msg", "srv", "action"}
 
+#: ROS packages imported by launch/*.launch.py or needed by ``ros2 launch`` (their names are their keys).
+LAUNCH_EXEC_DEPENDS = {"launch", "launch_ros", "ros2launch", "ament_index_python"}
+#: rosdep key of each Python library that dpm_ros/ or launch/ imports, by top-level module.
+PYTHON_KEYS = {
+    "numpy": "python3-numpy", "yaml": "python3-yaml", "torch": "python3-torch", "numba": "python3-numba",
+    "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm",
+    # `mcap` has no key of its own: the pip key mcap-ros2-support installs it (a pip dependency), and
+    # mcap brings zstandard and lz4 (its Requires-Dist), which have none either
+    "mcap": "mcap-ros2-support", "mcap_ros2": "mcap-ros2-support",
+    "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support",
+}
+#: imported only behind an extra, never on a node's or the CLI's normal path
+OPTIONAL_IMPORTS = {"pytorch_mppi": "the [bench] extra (dpm-ros bench controller, the peer implementation)"}
+#: setup.py install_requires -> the package.xml key that provides it on a ROS install
+REQUIREMENT_KEYS = {
+    "numpy": "python3-numpy", "numba": "python3-numba", "pyyaml": "python3-yaml", "torch": "python3-torch",
+    "mcap": "mcap-ros2-support", "mcap-ros2-support": "mcap-ros2-support",
+    "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm",
+    "ros-jazzy-rclpy": "rclpy", "ros-jazzy-common-interfaces": "std_msgs",
+}
+#: Non-ROS-package keys that exist in rosdistro's rosdep/python.yaml (checked at ros/rosdistro
+#: 8468e88ccd523427f9131e39d2af0938f1c298b2).  python3-pytorch-pip is an end-of-life alias there.
+ROSDISTRO_PYTHON_KEYS = {
+    "python3-numpy", "python3-yaml", "python3-torch", "python3-numba", "python3-matplotlib",
+    "python3-tqdm", "mcap-ros2-support", "python3-pytest", "python3-hypothesis", "python3-rosbags-pip",
+    "python3-colcon-common-extensions",
+}
+
 
 @pytest.fixture(scope="module")
 def root(install_tools) -> Path:
@@ -98,6 +126,83 @@ def test_every_imported_ros_package_is_an_exec_depend(root, manifest):
                 undeclared.setdefault(top, set()).add(file)
     assert not undeclared, "imported but not an <exec_depend> in package.xml: " + "; ".join(
         f"{pkg} (in {', '.join(sorted(files))})" for pkg, files in sorted(undeclared.items()))
+
+
+def _module_imports(path: Path) -> set[str]:
+    """Top-level modules imported anywhere in ``path`` (absolute imports only)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def _all_depends(manifest: ET.Element) -> set[str]:
+    tags = ("exec_depend", "depend", "test_depend", "build_depend", "build_export_depend")
+    return {e.text.strip() for tag in tags for e in manifest.iter(tag) if e.text}
+
+
+def test_launch_files_imports_are_exec_depends(root, manifest):
+    """``ros2 launch dpm_ros <file>`` needs launch, launch_ros, ros2launch and ament_index_python."""
+    imported = set().union(*(_module_imports(p) for p in sorted((root / "launch").glob("*.py"))))
+    declared = _run_depends(manifest)
+    assert imported - set(sys.stdlib_module_names) - {PKG} <= LAUNCH_EXEC_DEPENDS, imported
+    missing = LAUNCH_EXEC_DEPENDS - declared
+    assert not missing, f"package.xml lacks <exec_depend> for {sorted(missing)}"
+
+
+def test_every_python_library_imported_has_its_rosdep_key(root, manifest):
+    """Each third-party Python library imported by dpm_ros/ or launch/ is a run dependency by its key,
+    so ``rosdep install --from-paths src`` installs what the nodes import."""
+    ros = (_ament_index("packages") | _ament_index("rosidl_interfaces") | REQUIRED_EXEC_DEPENDS
+           | LAUNCH_EXEC_DEPENDS | {"builtin_interfaces", "rcl_interfaces"})
+    files = [p for p in sorted((root / PKG).rglob("*.py")) if "__pycache__" not in p.parts]
+    files += sorted((root / "launch").glob("*.py"))
+    declared = _run_depends(manifest)
+    unknown: dict[str, set[str]] = {}
+    undeclared: dict[str, set[str]] = {}
+    for path in files:
+        for top in _module_imports(path) - set(sys.stdlib_module_names) - {PKG} - ros - set(OPTIONAL_IMPORTS):
+            rel = str(path.relative_to(root))
+            if top not in PYTHON_KEYS:
+                unknown.setdefault(top, set()).add(rel)
+            elif PYTHON_KEYS[top] not in declared:
+                undeclared.setdefault(PYTHON_KEYS[top], set()).add(rel)
+    assert not unknown, "imports without a rosdep key in PYTHON_KEYS (add the key here and in package.xml): " + \
+        "; ".join(f"{m} ({', '.join(sorted(f))})" for m, f in sorted(unknown.items()))
+    assert not undeclared, "package.xml lacks <exec_depend> for: " + "; ".join(
+        f"{k} (imported by {', '.join(sorted(f)[:3])})" for k, f in sorted(undeclared.items()))
+
+
+def _install_requires(setup_py: Path) -> list[str]:
+    tree = ast.parse(setup_py.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "setup":
+            for kw in node.keywords:
+                if kw.arg == "install_requires":
+                    return list(ast.literal_eval(kw.value))
+    raise AssertionError("setup.py has no literal install_requires= in setup()")
+
+
+def test_every_install_requires_is_a_run_dependency(root, manifest):
+    """pip's dependencies and rosdep's agree: each install_requires entry has its package.xml key."""
+    declared = _run_depends(manifest)
+    for req in _install_requires(root / "setup.py"):
+        name = re.split(r"[\[<>=!~ ;]", req, maxsplit=1)[0].lower()
+        assert name in REQUIREMENT_KEYS, f"install_requires {req!r}: no rosdep key in REQUIREMENT_KEYS"
+        assert REQUIREMENT_KEYS[name] in declared, f"install_requires {req!r}: package.xml lacks {REQUIREMENT_KEYS[name]}"
+
+
+def test_python_keys_exist_in_rosdistro(manifest):
+    """Keys that are not ROS package names must be rosdistro's (a made-up key makes rosdep fail)."""
+    ros = _ament_index("packages") | REQUIRED_EXEC_DEPENDS | LAUNCH_EXEC_DEPENDS | {
+        "builtin_interfaces", "rcl_interfaces"}
+    keys = _all_depends(manifest) - ros
+    unknown = keys - ROSDISTRO_PYTHON_KEYS
+    assert not unknown, f"package.xml keys not in rosdistro's python.yaml: {sorted(unknown)}"
 
 
 def _setup_version(setup_py: Path) -> str:
