@@ -43,6 +43,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--report-only", action="store_true",
                    help="rebuild --report from the figures in --json (no measuring), e.g. after editing --notes")
     c.set_defaults(func=run_controller)
+    f = bsub.add_parser("faults", help="the fault report: every bad-input and failure case, as a user meets it")
+    f.add_argument("--json", type=Path, default=None, help="write every row as JSON")
+    f.add_argument("--report", type=Path, default=None, help="write a Markdown table (results/faults/README.md)")
+    f.add_argument("--group", type=lambda t: [g.strip() for g in t.split(",") if g.strip()], default=None,
+                   help="only these groups (comma-separated: files, nodes, stamps, supervisor, controller)")
+    f.add_argument("--only", default="", help="only cases whose name contains this text")
+    f.set_defaults(func=run_faults)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
 
@@ -82,6 +89,30 @@ def run_controller(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(res, indent=1))
         print(f"bench: wrote {args.json}")
     return 0
+
+
+def run_faults(args: argparse.Namespace) -> int:
+    """Run the fault cases; exit 1 when any fails (the report still gets written)."""
+    from dpm_ros.faults.cases import all_cases
+    from dpm_ros.faults.report import write_json, write_markdown
+    from dpm_ros.faults.runner import run_cases
+    from dpm_ros.graph.env import isolated_ros_env
+    from dpm_ros.provenance import command_line, git_commit
+
+    cases = all_cases(args.group)
+    results = run_cases(cases, isolated_ros_env(), select=args.only)
+    for r in results:
+        print(f"{'pass' if r.passed else 'FAIL'}  {r.case}: {r.observed}")
+    extra = {"command": command_line(), "git": git_commit()}
+    if args.json:
+        write_json(results, args.json, extra)
+        print(f"bench: wrote {args.json}")
+    if args.report:
+        write_markdown(results, args.report, extra)
+        print(f"bench: wrote {args.report}")
+    failed = [r.case for r in results if not r.passed]
+    print(f"faults: {len(results) - len(failed)}/{len(results)} cases pass")
+    return 1 if failed else 0
 
 
 def bench_in_process(seconds: float) -> float:
