@@ -14,11 +14,19 @@ export PYTHONUNBUFFERED := 1
 
 .PHONY: install demo test bench clean data models
 
-$(STAMP): setup.py setup.cfg package.xml
+# Editable install (the code runs from this checkout); setup.py's editable_wheel also installs the ROS
+# layout into the venv (ament index marker, lib/dpm_ros/<node>, share/dpm_ros/...), so with
+# AMENT_PREFIX_PATH=.venv `ros2 run dpm_ros <node>` / `ros2 launch` find the package.  share/ holds
+# copies: a change under config/, launch/, msg_docs/ or shims/ installs again.
+ROS_LAYOUT_FILES := $(shell find config launch msg_docs shims resource -type f -not -path '*/__pycache__/*' 2>/dev/null)
+$(STAMP): setup.py setup.cfg package.xml $(ROS_LAYOUT_FILES)
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip "setuptools<80" wheel
 	$(VENV)/bin/python -m pip install --quiet torch==2.13.0
 	$(VENV)/bin/python -m pip install --quiet -e ".[test]"
+	@test -f $(VENV)/share/ament_index/resource_index/packages/dpm_ros -a -x $(VENV)/lib/dpm_ros/smppi_controller \
+		-a -f $(VENV)/share/dpm_ros/package.xml || { echo "make install: pip install -e left out the ROS layout" \
+		"(ament index marker, lib/dpm_ros, share/dpm_ros) in $(VENV)" >&2; exit 1; }
 	touch $(STAMP)
 
 install: $(STAMP)
