@@ -32,7 +32,7 @@ topics:
   vehicle_status:        {name: ground_truth/vehicle_status}
 frames:
   map: map                # odometry header.frame_id, the predicted path and the track markers
-  base_link: base_link    # odometry child_frame_id; commands' frame_id
+  base_link: base_link    # odometry child_frame_id; header.frame_id of every command (steering_cmd, pedal_cmd, v_des)
   front_axle: front_axle  # estimator/front_axle_force frame
   rear_axle: rear_axle    # estimator/rear_axle_force frame
 external:

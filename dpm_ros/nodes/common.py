@@ -304,9 +304,13 @@ def steering_from_msg(msg: JointState) -> float:
     return _joint_positions(msg, [JOINT_STEERING])[0]
 
 
-def pedal_cmd_msg(ns: int, throttle: float, brake: float) -> JointState:
-    """``/vehicle/pedal_cmd``: throttle and brake pedal positions in [0, 1]."""
-    return _joint_state(ns, [JOINT_THROTTLE, JOINT_BRAKE], [throttle, brake])
+def pedal_cmd_msg(ns: int, throttle: float, brake: float, frame_id: str = FRAME_BASE) -> JointState:
+    """``/vehicle/pedal_cmd``: throttle and brake pedal positions in [0, 1].
+
+    Every command topic (steering_cmd, pedal_cmd, v_des) carries the same frame id: the contract's
+    ``base_link`` (the car the command is for), so a recorder or RViz sees one frame policy.
+    """
+    return _joint_state(ns, [JOINT_THROTTLE, JOINT_BRAKE], [throttle, brake], frame_id)
 
 
 def pedals_from_msg(msg: JointState, tolerance: float = PEDAL_CLIP_TOLERANCE) -> tuple[float, float]:

@@ -130,7 +130,7 @@ class PIControllerNode(Node):
 
     # ---- answers ------------------------------------------------------------------------------
     def _answer(self, ns: int, throttle: float, brake: float) -> None:
-        msg = c.pedal_cmd_msg(ns, throttle, brake)
+        msg = c.pedal_cmd_msg(ns, throttle, brake, self.io.frame("base_link"))
         self.pub.publish(msg)
         self._last_answer_ns = ns
         self._last_answer = msg
