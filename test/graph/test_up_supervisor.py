@@ -205,3 +205,27 @@ def assert_nothing_left_of(up: Up, labels) -> None:
     pids = up.pids()
     assert set(labels) <= set(pids), up.text()
     assert not {p for p in pids.values() if alive(p)}, up.text()
+
+
+def test_sigkill_of_up_itself_stops_its_nodes(tmp_path, run_up):
+    """Nothing can run in ``up`` after SIGKILL: each node gets SIGTERM from the kernel (PDEATHSIG)."""
+    up = run_up(write_config(tmp_path))
+    up.wait_for(r"started vehicle_simulator \(pid \d+\)")
+    os.kill(up.proc.pid, signal.SIGKILL)
+    up.proc.wait(10)
+    pids = up.all_pids()
+    deadline = time.monotonic() + 30.0          # the nodes' own stop watchdog is 8 s
+    while {p for p in pids if alive(p)} and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert_nothing_left(up)
+
+
+def test_a_death_past_the_respawn_limit_stops_the_graph_with_the_reason(tmp_path, run_up):
+    up = run_up(write_config(tmp_path), args=("--respawn-max", "0"))
+    up.wait_for(r"started vehicle_simulator \(pid \d+\)")
+    pid = up.pids()["pi_controller"]
+    os.kill(pid, signal.SIGKILL)
+    rc = up.proc.wait(STOP_TIMEOUT + START_TIMEOUT)
+    assert rc == 1, up.text()
+    assert f"node pi_controller (pid {pid}) died: killed by SIGKILL; respawn limit 0 reached" in up.text()
+    assert_nothing_left(up)
