@@ -59,8 +59,20 @@ def _load_with_stub_launch(monkeypatch, path):
         def __init__(self, **kw):
             self.kw = kw
 
+    def recorder(kind):
+        """A stand-in action class that keeps its arguments (``.kind``, ``.args``, ``.kw``)."""
+        def init(self, *args, **kw):
+            self.kind, self.args, self.kw = kind, args, kw
+        return type(kind, (), {"__init__": init})
+
     stubs = {"launch": {"LaunchDescription": list},
-             "launch.actions": {"DeclareLaunchArgument": lambda *a, **k: None, "OpaqueFunction": lambda **k: k},
+             "launch.actions": {"DeclareLaunchArgument": recorder("DeclareLaunchArgument"),
+                                "OpaqueFunction": lambda **k: k,
+                                "RegisterEventHandler": recorder("RegisterEventHandler"),
+                                "EmitEvent": recorder("EmitEvent")},
+             "launch.conditions": {"IfCondition": recorder("IfCondition")},
+             "launch.event_handlers": {"OnProcessExit": recorder("OnProcessExit")},
+             "launch.events": {"Shutdown": recorder("Shutdown")},
              "launch.substitutions": {"LaunchConfiguration": Config},
              "launch_ros": {}, "launch_ros.actions": {"Node": Node}, "ament_index_python": {},
              "ament_index_python.packages": {"get_package_share_directory": lambda p: str(ROOT)}}
@@ -96,3 +108,49 @@ def test_drive_launch_external_starts_no_simulator_and_follows_the_interface(mon
     assert nodes["smppi_controller"]["trigger"] == "timer" and nodes["smppi_controller"]["use_sim_time"] is False
     assert nodes["smppi_controller"]["interface"] == str(f.resolve())
     assert "/sim/odom" in nodes["bag_recorder"]["topics"]
+
+
+def test_scripted_drive_ends_the_launch_when_the_profile_is_done(monkeypatch):
+    """exit_when_done (default true) reaches profile_driver, and its exit shuts the launch down."""
+    mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "scripted_drive.launch.py")
+    actions = mod.generate_launch_description()
+    args = {a.args[0]: a.kw["default_value"] for a in actions if getattr(a, "kind", "") == "DeclareLaunchArgument"}
+    assert args["exit_when_done"] == "true"
+    (driver,) = [a for a in actions if hasattr(a, "kw") and a.kw.get("executable") == "profile_driver"]
+    overrides = driver.kw["parameters"][1]
+    assert overrides["exit_when_done"].key == "exit_when_done"          # the argument, not a constant
+    (handler,) = [a for a in actions if getattr(a, "kind", "") == "RegisterEventHandler"]
+    assert handler.kw["condition"].args[0].key == "exit_when_done"
+    (on_exit,) = handler.args
+    assert on_exit.kind == "OnProcessExit" and on_exit.kw["target_action"] is driver
+    (emit,) = on_exit.kw["on_exit"]
+    assert emit.kind == "EmitEvent" and emit.kw["event"].kind == "Shutdown"
+    from dpm_ros.nodes.profile_driver import SPECS
+
+    assert "exit_when_done" in {s.name for s in SPECS}
+
+
+def _declared(executable: str) -> set[str]:
+    import importlib
+
+    return {s.name for s in importlib.import_module(f"dpm_ros.nodes.{executable}").SPECS} | {"use_sim_time"}
+
+
+def test_launch_parameter_dicts_name_only_declared_parameters(monkeypatch, tmp_path):
+    """launch_ros writes a dict of parameters under '/**' (the node's namespace is unspecified), where an
+    unknown name only warns at start (a shared section): so the launch files are checked here."""
+    import yaml
+
+    scripted = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "scripted_drive.launch.py")
+    nodes = [a for a in scripted.generate_launch_description() if hasattr(a, "kw") and "executable" in a.kw]
+    drive = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
+    base = dict(controller="dpmr", track="circle", mu="0.5", mode="realtime", record="true", bag="b",
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
+    f = tmp_path / "sim.yaml"
+    f.write_text(yaml.safe_dump({"external": {"speed_command": "pedals", "use_sim_time": False}}))
+    nodes += [*drive._graph(base), *drive._graph({**base, "external": "true", "interface": str(f)})]
+    for node in nodes:
+        for item in node.kw["parameters"]:
+            if isinstance(item, dict):
+                unknown = set(item) - _declared(node.kw["executable"])
+                assert not unknown, f"{node.kw['executable']}: {unknown}"
