@@ -16,5 +16,5 @@ pi_controller:
     rate_hz: 10.0             # nominal rate; dt of the first step = 1/rate_hz
     v_des_timeout: 0.5        # [s sim] no v_des for this long (odometry stamps) -> brake
     stale_brake: 0.5          # brake pedal while v_des is stale
-    trigger: v_des            # v_des: once per v_des paired with the same-stamp odometry | odom: every odometry
+    trigger: v_des            # v_des: once per v_des paired with the same-stamp odometry (lockstep) | odom: every odometry (realtime: `dpm-ros up` / drive.launch.py set it)
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

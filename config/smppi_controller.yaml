@@ -40,6 +40,6 @@ smppi_controller:
     risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
     publish_rollouts: 0            # sampled rollouts published as markers (0: none)
     publish_track: true            # track edges as markers on controller/track (transient local)
-    trigger: odom                  # odom: answer each odometry (lockstep); timer: own 10 Hz clock, overrun-safe (realtime)
+    trigger: odom                  # odom: answer each odometry (lockstep); timer: own 10 Hz clock, overrun-safe (realtime: `dpm-ros up` / drive.launch.py in mode realtime set it)
     odom_timeout: 0.5              # [s] trigger timer: no new odometry this long -> v_des 0, steering held
     interface: ""                  # topic contract YAML (names, QoS, frames); "" = defaults (config/interface.yaml)

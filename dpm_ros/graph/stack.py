@@ -23,6 +23,7 @@ class StackSettings:
     interface: str = ""                 # interface YAML ('' = defaults)
     external: bool = False              # no vehicle_simulator of ours: settings from the interface's external block
     record: str = ""                    # bag directory ('' = none)
+    mode: str = "realtime"              # our simulator's mode: realtime | lockstep (ignored with external)
     controller_params: dict[str, Any] = field(default_factory=dict)
     #: per-node overrides applied last, {label: {param: value}} (``up --set`` / ``--params-file``)
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -32,6 +33,8 @@ class StackSettings:
             raise ValueError(f"controller must be dpmr, dpm or ffnn, got {self.controller!r}")
         if self.model and not Path(self.model).is_file():
             raise ValueError(f"model file {self.model} does not exist")
+        if self.mode not in ("realtime", "lockstep"):
+            raise ValueError(f"mode must be realtime or lockstep, got {self.mode!r}")
 
 
 def interface_of(settings: StackSettings) -> Interface:
@@ -56,8 +59,10 @@ def controller_node_params(settings: StackSettings, iface: Interface) -> dict[st
         p["model"] = str(Path(settings.model).resolve())
     if settings.external:
         p["trigger"] = iface.external.controller_trigger
-        if iface.external.vehicle:
-            p["vehicle"] = str(Path(iface.external.vehicle).resolve())
+    elif settings.mode == "realtime":
+        p["trigger"] = "timer"      # our simulator in realtime does not wait: on time, overrun-safe (msg_docs)
+    if settings.external and iface.external.vehicle:
+        p["vehicle"] = str(Path(iface.external.vehicle).resolve())
     return {**p, **settings.controller_params}
 
 
@@ -74,7 +79,7 @@ def pi_needed(settings: StackSettings, iface: Interface) -> bool:
 
 def pi_node_params(settings: StackSettings, iface: Interface) -> dict[str, Any]:
     p = common_params(settings, iface)
-    if settings.external:
+    if settings.external or settings.mode == "realtime":
         p["trigger"] = "odom"       # realtime: pedals on every odometry with the newest v_des
     return p
 

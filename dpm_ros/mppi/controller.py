@@ -2,10 +2,18 @@
 
 ``step`` is what the ``smppi_controller`` node calls once per odometry message; the in-process
 experiments call it the same way, so the graph in lockstep and in-process give the same commands.
+
+Failure paths (``ControlOutput.fallback``, counted in ``DrivingController.fallbacks``):
+``"infeasible"`` — no sample had a finite cost, the previous plan shifted is applied (SMPPI);
+``"non_finite_input"`` — state, pose, stamp or v_ref not finite: no plan, the steering is held
+and v_des ramps down at ``fallback_decel`` (the safe stop through the PI, see
+``dpm_ros.control.safe_stop``); the history restarts.  Never a NaN command.
 """
 
 from __future__ import annotations
 
+import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,22 +32,29 @@ from dpm_ros.mppi.smppi import SMPPI, PlanResult
 COMPILE_OPTIONS = {"pattern_matcher": False}
 
 
+#: the failure reasons ``ControlOutput.fallback`` may carry (None: a normal plan)
+FALLBACKS = ("infeasible", "non_finite_input")
+
+
 @dataclass
 class ControlOutput:
     steer: float
     v_des: float
     v_ref: float
-    plan: PlanResult
+    plan: PlanResult | None            # None on a non-finite input (no plan was made)
+    fallback: str | None = None        # None or one of FALLBACKS
 
 
 class DrivingController:
     def __init__(self, model: torch.nn.Module, costs: CostFunction, config: SMPPIConfig,
-                 risk: RiskSpeedLaw | None, v_ref: float, v_ref_rise: float = 0.2) -> None:
+                 risk: RiskSpeedLaw | None, v_ref: float, v_ref_rise: float = 0.2,
+                 fallback_decel: float = 3.0) -> None:
         """``risk`` None: fixed ``v_ref`` (the paper's FF-NN and DPM); else v_ref from ΔCα (DPM-R).
 
         DPM-R's v_ref falls at once when ΔCα rises but climbs back at most ``v_ref_rise`` [m/s²]:
         ΔCα is 0 whenever the slip is too small to show the friction (on a straight, or between
         two slides), and an instant return to v_max there makes the speed oscillate.
+        ``fallback_decel`` [m/s²]: how fast v_des falls while the input is non-finite.
         """
         self.model = model.to(device=config.device, dtype=getattr(torch, config.dtype)).eval()
         model_cfg = getattr(model, "config", None)
@@ -49,6 +64,8 @@ class DrivingController:
         self.v_ref_fixed = float(v_ref)
         self.v_ref_rise = float(v_ref_rise)
         self._v_ref_prev: float | None = None
+        self.fallback_decel = float(fallback_decel)
+        self.fallbacks: Counter[str] = Counter({name: 0 for name in FALLBACKS})
 
     def enable_compile(self) -> bool:
         """Fuse the model step with ``torch.compile`` and compile it now (seconds) on a dummy plan.
@@ -57,9 +74,15 @@ class DrivingController:
         sampling generator is re-seeded afterwards, so the warm-up leaves no trace in the results.
         """
         import logging
+        import time
 
         eager_step = getattr(self.model, "rollout_step", None)
         eager_model = self.smppi.model
+        # a persistent inductor cache per model (dpm_ros.compile_cache): the next start loads the
+        # compiled kernels instead of compiling them again
+        cache = self.compile_cache()
+        cache.activate()
+        started = time.monotonic()
         # one compiled graph per (K, T, first/later step): several controllers in one process (the
         # benchmark, the experiments' jobs) would pass dynamo's default of 8 and fall back to eager
         torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
@@ -69,6 +92,7 @@ class DrivingController:
             else:
                 self.smppi.model = torch.compile(self.model, dynamic=False, options=COMPILE_OPTIONS)
             self.warm_up()
+            cache.mark_compiled(time.monotonic() - started)
             return True
         except Exception as err:  # noqa: BLE001 - any compiler failure: fall back to eager
             logging.getLogger("dpm_ros").warning("torch.compile failed (%s); running eager", str(err).splitlines()[0][:200])
@@ -77,6 +101,12 @@ class DrivingController:
             self.smppi.model = eager_model
             self.warm_up()
             return False
+
+    def compile_cache(self):
+        """The persistent compile cache of this model step (a :class:`dpm_ros.compile_cache.CompileCache`)."""
+        from dpm_ros.compile_cache import for_model
+
+        return for_model(self.model, self.smppi.config.device, self.smppi.config.dtype, COMPILE_OPTIONS)
 
     def warm_up(self) -> None:
         """One plan on a dummy state (compiles, allocates), then back to the initial state and seed."""
@@ -105,12 +135,42 @@ class DrivingController:
     def step(self, stamp_ns: int, state, pose, delta_c_alpha: float | None = None,
              n_rollouts: int = 0) -> ControlOutput:
         """Commands answering the state at ``stamp_ns`` (vx, vy, r) and pose (x, y, yaw)."""
+        x = _floats(state, 3)
+        p = _floats(pose, 3)
+        if x is None or p is None or not isinstance(stamp_ns, (int, np.integer)):
+            return self.fallback(delta_c_alpha)
         if not self.history.is_contiguous_with(stamp_ns):
             self.smppi.reset(tuple(self.history.last_action))
-        window = self.history.window(stamp_ns, state)
+        window = self.history.window(stamp_ns, x)
         v_ref = self.v_ref(delta_c_alpha)
-        plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(np.asarray(pose, dtype=np.float64)), v_ref,
-                               n_rollouts=n_rollouts)
+        if not math.isfinite(v_ref):
+            return self.fallback(delta_c_alpha)
+        plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(p), v_ref, n_rollouts=n_rollouts)
         steer, v_des = plan.action
-        self.history.push(stamp_ns, state, (steer, v_des))
-        return ControlOutput(steer, v_des, v_ref, plan)
+        self.history.push(int(stamp_ns), x, (steer, v_des))
+        if plan.fallback is not None:
+            self.fallbacks[plan.fallback] += 1
+        return ControlOutput(steer, v_des, v_ref, plan, plan.fallback)
+
+    def fallback(self, delta_c_alpha: float | None = None) -> ControlOutput:
+        """The answer to a non-finite input: steering held, v_des one period lower at ``fallback_decel``."""
+        self.fallbacks["non_finite_input"] += 1
+        steer, v_des = (float(a) for a in self.history.last_action)
+        if not (math.isfinite(steer) and math.isfinite(v_des)):
+            steer, v_des = 0.0, 0.0
+        cfg = self.smppi.config
+        steer = min(max(steer, -cfg.steer_limit), cfg.steer_limit)
+        v_des = min(max(v_des - self.fallback_decel * cfg.dt, cfg.speed_min), cfg.speed_max)
+        self.history.reset()
+        self.history.last_action = np.array([steer, v_des])
+        v_ref = self.v_ref_fixed if self._v_ref_prev is None else self._v_ref_prev
+        return ControlOutput(steer, v_des, v_ref, None, "non_finite_input")
+
+
+def _floats(values, n: int) -> np.ndarray | None:
+    """``values`` as n finite floats, or None (wrong length, not numbers, non-finite)."""
+    try:
+        a = np.asarray(values, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    return a[:n] if a.size >= n and np.all(np.isfinite(a[:n])) else None

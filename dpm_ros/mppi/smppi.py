@@ -10,6 +10,11 @@ One iteration: sample ε ~ N(0, Σ) (K, T, 2) → V_k = clip(V + ε, ±u̇_max) 
 learned model → cost S_k = Σ_t c(x_t) + Σ_t ω·V_k[t]² (+ optional λ·γ·V Σ⁻¹ ε) → weights
 w_k ∝ exp(−(S_k − min S)/λ) → V ← V + Σ_k w_k ε_k.  The first action is applied; V is shifted by one
 step for the next iteration (warm start).
+
+When no sample has a finite cost (every rollout left the model's range, or the costs overflow),
+there is nothing to weight: w would be exp(inf − inf) = NaN.  The iteration then keeps the
+previous plan shifted by one step (``PlanResult.fallback = "infeasible"``, counted in
+``SMPPI.infeasible``), so the action stays finite and smooth.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ class PlanResult:
     effective_samples: float           # 1 / Σ w²
     seconds: float                     # the iteration, without the trajectory of the optimal sequence
     rollouts: torch.Tensor | None = None   # (n, T, 2) px, py of a subsample, if asked
+    fallback: str | None = None        # None: an update; "infeasible": no finite cost, previous plan shifted
     predict: Callable[[], torch.Tensor] | None = field(default=None, repr=False)
     _trajectory: torch.Tensor | None = field(default=None, repr=False)
 
@@ -71,6 +77,7 @@ class SMPPI:
         self.u_hi = torch.tensor((cfg.steer_limit, cfg.speed_max), **kw)
         self.smooth = torch.tensor(cfg.smoothness, **kw)
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
+        self.infeasible = 0                       # iterations with no finite cost (previous plan kept)
         self.reset()
 
     def reset(self, u_prev: tuple[float, float] = (0.0, 0.0)) -> None:
@@ -104,18 +111,25 @@ class SMPPI:
         cost = self.costs(traj, ctx) + (self.smooth * v ** 2).sum(dim=(1, 2))
         if cfg.control_cost > 0:
             cost = cost + cfg.control_cost * cfg.temperature * (self.V / self.noise_std ** 2 * eps).sum(dim=(1, 2))
-        cost = torch.nan_to_num(cost, nan=float("inf"), posinf=float("inf"))
+        cost = torch.nan_to_num(cost, nan=float("inf"), posinf=float("inf"), neginf=float("inf"))
+        finite = torch.isfinite(cost)
         s_min = cost.min()
-        w = torch.exp(-(cost - s_min) / cfg.temperature)
-        w = w / w.sum()
-        self.V = self.V + (w[:, None, None] * eps).sum(dim=0)
+        fallback = None
+        if bool(finite.any()):
+            w = torch.exp(-(cost - s_min) / cfg.temperature)
+            w = w / w.sum()
+            self.V = self.V + (w[:, None, None] * eps).sum(dim=0)
+            n_eff = float(1.0 / (w ** 2).sum())
+        else:                                     # nothing to weight: keep the previous plan (shifted below)
+            fallback = "infeasible"
+            self.infeasible += 1
+            n_eff = 0.0
         actions = self.integrate(self.V)
         action = (float(actions[0, 0]), float(actions[0, 1]))
-        finite = torch.isfinite(cost)
         kept = actions.clone()
         result = PlanResult(action=action, actions=kept, predict=self._predictor(history, pose, kept),
                             min_cost=float(s_min), mean_cost=float(cost[finite].mean()) if finite.any() else float("inf"),
-                            effective_samples=float(1.0 / (w ** 2).sum()), seconds=0.0)
+                            effective_samples=n_eff, seconds=0.0, fallback=fallback)
         if n_rollouts > 0:
             idx = torch.linspace(0, cfg.samples - 1, min(n_rollouts, cfg.samples), device=self.device).long()
             result.rollouts = torch.stack((traj.px[idx], traj.py[idx]), dim=-1)
