@@ -30,6 +30,7 @@ def _graph(context):
            ("controller", "track", "mu", "mode", "record", "bag", "external", "interface", "model")}
     settings = stack.StackSettings(controller=arg["controller"], track=arg["track"], model=arg["model"],
                                    interface=arg["interface"], external=arg["external"].lower() == "true",
+                                   mode=arg["mode"],
                                    record=arg["bag"] if arg["record"].lower() == "true" else "")
     iface = stack.interface_of(settings)
     ctrl = stack.controller_node_params(settings, iface)

@@ -87,6 +87,7 @@ def settings_from(cfg: dict):
     return StackSettings(controller=str(cfg.get("controller", "dpmr")), track=str(cfg.get("track", "circle")),
                          model=str(cfg.get("model") or ""), interface=str(cfg.get("interface") or ""),
                          external=bool(cfg.get("external", False)), record=str(cfg.get("record") or ""),
+                         mode=str(cfg.get("mode") or "realtime"),
                          controller_params=dict(cfg.get("controller_params") or {}))
 
 
