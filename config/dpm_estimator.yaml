@@ -6,4 +6,5 @@ dpm_estimator:
     c_alpha_threshold: .nan       # [N/rad] C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); .nan = <model>.calibration.yaml next to the model file (dpm-ros calibrate), else the model file's value; a number overrides both
     threads: 1                    # torch threads (1: the same floats as an in-process run)
     wait_for_commands: true       # hold the estimate for t_k until the commands answering t_{k-1} are in
+    stamp_window: 1.0         # [s sim] stamps further ahead of the clock are refused; further back = time jump (msg_docs/stamps.md)
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

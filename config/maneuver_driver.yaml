@@ -9,4 +9,5 @@ maneuver_driver:
     seed: 0                   # random generator seed, integer in [0, 2^32 - 1]
     v_max: 11.11111111111111  # [m/s] highest v_des (40 km/h, the paper's v_max), in (0, 40]
     vehicle_config: ""        # vehicle YAML for steering limit and wheelbase; "" = config/vehicle.yaml
+    stamp_window: 1.0         # [s sim] stamps further ahead of the clock are refused; further back = time jump (msg_docs/stamps.md)
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

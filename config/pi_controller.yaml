@@ -17,4 +17,5 @@ pi_controller:
     v_des_timeout: 0.5        # [s sim] no v_des for this long (odometry stamps) -> brake
     stale_brake: 0.5          # brake pedal while v_des is stale
     trigger: v_des            # v_des: once per v_des paired with the same-stamp odometry (lockstep) | odom: every odometry (realtime: `dpm-ros up` / drive.launch.py set it)
+    stamp_window: 1.0         # [s sim] stamps further ahead of the clock are refused; further back = time jump (msg_docs/stamps.md)
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

@@ -5,4 +5,5 @@ profile_driver:
     use_sim_time: true
     profile: demo             # config/profiles/<name>.yaml or a path
     exit_when_done: false
+    stamp_window: 1.0         # [s sim] stamps further ahead of the clock are refused; further back = time jump (msg_docs/stamps.md)
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

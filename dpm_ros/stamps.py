@@ -158,6 +158,9 @@ class StampBuffer(Generic[V]):
     def clear(self) -> None:
         self._items.clear()
 
+    def __getitem__(self, ns: int) -> V:
+        return self._items[int(ns)]
+
     def __contains__(self, ns: object) -> bool:
         return ns in self._items
 

@@ -80,6 +80,14 @@ class RealtimeLoop:
             if self._latest is None or stamp_ns > self._latest[0]:
                 self._latest = (int(stamp_ns), payload, self._tick)
 
+    def restart(self) -> None:
+        """A new timeline (time went back): forget the newest odometry and the fallback, so the
+        next state is taken although its stamp is older (see :mod:`dpm_ros.stamps`)."""
+        with self._lock:
+            self._latest = None
+            self._fallback = None
+            self._planned_stamp = None
+
     def reset_plan(self) -> None:
         """Forget the fallback (e.g. after a reset of the vehicle)."""
         with self._lock:

@@ -30,28 +30,32 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from dpm_ros import frames
+from dpm_ros.interface import DEFAULT_TOPICS
+from dpm_ros.stamps import StampGate, Verdict
 
-# ---- topic names (relative: they resolve under the node's namespace and can be remapped) ------
+# ---- topic names: the defaults of the one topic table, dpm_ros.interface.DEFAULT_TOPICS ----------
+# (relative: they resolve under the node's namespace and can be remapped; a node's own names come
+# from its ``interface`` file through NodeInterface — these are for tests and monitors)
 TOPIC_CLOCK = "/clock"  # absolute: rclpy's TimeSource subscribes to exactly this name
-TOPIC_ODOM = "vehicle/odom"
-TOPIC_STEERING = "vehicle/steering_cmd"
-TOPIC_V_DES = "vehicle/v_des"
-TOPIC_PEDALS = "vehicle/pedal_cmd"
-TOPIC_ACTUATORS = "vehicle/actuators"
-TOPIC_GT_FRONT_WRENCH = "ground_truth/front_axle_wrench"
-TOPIC_GT_REAR_WRENCH = "ground_truth/rear_axle_wrench"
-TOPIC_GT_SLIP = "ground_truth/slip_angles"
-TOPIC_GT_WHEELS = "ground_truth/wheels"
-TOPIC_GT_STATUS = "ground_truth/vehicle_status"
+TOPIC_ODOM = DEFAULT_TOPICS["odom"].name
+TOPIC_STEERING = DEFAULT_TOPICS["steering_cmd"].name
+TOPIC_V_DES = DEFAULT_TOPICS["v_des"].name
+TOPIC_PEDALS = DEFAULT_TOPICS["pedal_cmd"].name
+TOPIC_ACTUATORS = DEFAULT_TOPICS["actuators"].name
+TOPIC_GT_FRONT_WRENCH = DEFAULT_TOPICS["front_axle_wrench"].name
+TOPIC_GT_REAR_WRENCH = DEFAULT_TOPICS["rear_axle_wrench"].name
+TOPIC_GT_SLIP = DEFAULT_TOPICS["slip_angles"].name
+TOPIC_GT_WHEELS = DEFAULT_TOPICS["wheels"].name
+TOPIC_GT_STATUS = DEFAULT_TOPICS["vehicle_status"].name
 SERVICE_RESET = "~/reset"
-TOPIC_EST_FRONT = "estimator/front_axle_force"
-TOPIC_EST_REAR = "estimator/rear_axle_force"
-TOPIC_EST_SLIP = "estimator/slip_angles"
-TOPIC_EST_STIFFNESS = "estimator/cornering_stiffness"
-TOPIC_CTRL_PATH = "controller/predicted_path"
-TOPIC_CTRL_ROLLOUTS = "controller/rollouts"
-TOPIC_CTRL_TRACK = "controller/track"
-TOPIC_CTRL_DIAG = "controller/diagnostics"
+TOPIC_EST_FRONT = DEFAULT_TOPICS["front_axle_force"].name
+TOPIC_EST_REAR = DEFAULT_TOPICS["rear_axle_force"].name
+TOPIC_EST_SLIP = DEFAULT_TOPICS["estimator_slip_angles"].name
+TOPIC_EST_STIFFNESS = DEFAULT_TOPICS["cornering_stiffness"].name
+TOPIC_CTRL_PATH = DEFAULT_TOPICS["predicted_path"].name
+TOPIC_CTRL_ROLLOUTS = DEFAULT_TOPICS["rollouts"].name
+TOPIC_CTRL_TRACK = DEFAULT_TOPICS["track"].name
+TOPIC_CTRL_DIAG = DEFAULT_TOPICS["diagnostics"].name
 
 FRAME_MAP = "map"
 FRAME_BASE = "base_link"
@@ -70,14 +74,21 @@ WHEEL_JOINTS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
 PEDAL_CLIP_TOLERANCE = 0.01
 
 # ---- QoS ----------------------------------------------------------------------------------------
-#: Odometry, commands, actuators and ground truth: reliable, keep last 100, volatile.  The depth
-#: lets a recorder that falls behind for a few seconds of a fast lockstep run catch up losslessly.
-STATE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+def qos_profile(spec: Any) -> QoSProfile:
+    """An rclpy QoSProfile from a :class:`dpm_ros.interface.TopicSpec` (keep last ``depth``)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=int(spec.depth),
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE),
+    )
+
+
+#: Odometry, commands, actuators and ground truth (the topic table's default for them): reliable,
+#: keep last 100, volatile.  The depth lets a recorder that falls behind for a few seconds of a fast
+#: lockstep run catch up losslessly.
+STATE_QOS = qos_profile(DEFAULT_TOPICS["odom"])
 COMMAND_QOS = STATE_QOS
 GROUND_TRUTH_QOS = STATE_QOS
 #: /clock publisher.  rclpy's TimeSource subscribes best-effort, depth 1 (rclcpp's ClockQoS too);
@@ -88,17 +99,6 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-
-def qos_profile(spec: Any) -> QoSProfile:
-    """An rclpy QoSProfile from a :class:`dpm_ros.interface.TopicSpec` (keep last ``depth``)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=int(spec.depth),
-        reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                    else DurabilityPolicy.VOLATILE),
-    )
 
 
 class NodeInterface:
@@ -202,14 +202,7 @@ def quaternion_to_yaw(q: Quaternion) -> float:
     return frames.quaternion_to_yaw(q.x, q.y, q.z, q.w)
 
 
-# ---- per-stamp buffers and received commands ------------------------------------------------------
-def remember(buf: Any, ns: int, value: Any, limit: int = 64) -> None:
-    """Keep ``value`` for stamp ``ns`` in an OrderedDict; the oldest stamps go once more than ``limit`` are held."""
-    buf[ns] = value
-    while len(buf) > limit:
-        buf.popitem(last=False)
-
-
+# ---- received commands ----------------------------------------------------------------------------
 def parse_or_warn(node: Any, parse: Callable[[Any], Any], msg: Any, what: str) -> Any:
     """``parse(msg)``, or None after a throttled warning when the message is refused (CommandError)."""
     try:
@@ -217,6 +210,70 @@ def parse_or_warn(node: Any, parse: Callable[[Any], Any], msg: Any, what: str) -
     except CommandError as err:
         node.get_logger().warning(f"rejected {what}: {err}", throttle_duration_sec=2.0)
         return None
+
+
+# ---- the stamp protocol on a node (rules: dpm_ros.stamps, msg_docs/stamps.md) -------------------
+def stamp_window_spec() -> Any:
+    """The ``stamp_window`` parameter of every node that answers stamps."""
+    return ParamSpec("stamp_window", 1.0, "stamps more than this ahead of the node's clock are refused; one more than "
+                     "this behind the newest is a time jump back (histories restart)", lo=0.0, hi=3600.0,
+                     unit="s (sim)", dynamic=False)
+
+
+def node_clock_ns(node: Any) -> int | None:
+    """The node's sim time [ns] when it runs on ``/clock`` and has one, else None (bound by the stamps)."""
+    try:
+        if not node.get_parameter("use_sim_time").value:
+            return None
+        clock = node.get_clock()
+    except Exception:  # noqa: BLE001 - a node without the parameter has no sim clock
+        return None
+    if not getattr(clock, "ros_time_is_active", False):
+        return None
+    ns = clock.now().nanoseconds
+    return ns if ns > 0 else None
+
+
+class StampedInput:
+    """One input topic of a node under the stamp protocol: a :class:`StampGate`, the node's clock, the log lines."""
+
+    def __init__(self, node: Any, what: str, window_s: float) -> None:
+        self.node, self.what = node, what
+        self.gate = StampGate(sec_to_ns(window_s))
+
+    def check(self, ns: int, clock_ns: Any = "node", future_ns: int | None = None) -> Verdict:
+        """The gate's verdict on ``ns`` against the node's clock (or ``clock_ns``); refusals and jumps logged."""
+        clock = node_clock_ns(self.node) if clock_ns == "node" else clock_ns
+        prev = self.gate.newest
+        verdict = self.gate.check(ns, clock, future_ns=future_ns)
+        log = self.node.get_logger()
+        if verdict is Verdict.FUTURE:
+            ref, what = (clock, "the clock") if clock is not None else (prev, "the newest stamp")
+            bound = self.gate.window_ns if future_ns is None else future_ns
+            log.warning(f"refused {self.what} stamped {ns * 1e-9:.3f} s: {(ns - ref) * 1e-9:.3f} s ahead of {what} "
+                        f"({ref * 1e-9:.3f} s, bound {bound * 1e-9:g} s); {self.gate.refused} refused so far",
+                        throttle_duration_sec=2.0)
+        elif verdict is Verdict.JUMP:
+            how = "went back" if prev is not None and ns < prev else "jumped ahead"
+            log.warning(f"time {how}: {self.what} stamped {ns * 1e-9:.3f} s after {(prev or 0) * 1e-9:.3f} s; "
+                        f"histories restarted ({self.gate.jumps} so far)", throttle_duration_sec=2.0)
+        return verdict
+
+
+def take_queued(sub: Any, limit: int = 1000) -> list[Any]:
+    """The messages already waiting in ``sub``'s reader, taken now (oldest first, at most ``limit``).
+
+    A node answering only its newest state drains its backlog this way; the executor then finds
+    nothing more to deliver for them.
+    """
+    out: list[Any] = []
+    for _ in range(limit):
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            break
+        out.append(taken[0])
+    return out
 
 
 # ---- odometry -----------------------------------------------------------------------------------

@@ -11,8 +11,10 @@ topics than the odometry and may arrive after odometry t_k.  With ``wait_for_com
 the estimate for t_k waits for them; it is computed without them (history restarted) only if
 odometry t_{k+1} arrives first (the commander is gone or lost a message).
 
-Out-of-order or repeated odometry is answered again from a cache (same stamp) or ignored (older);
-a gap in the stamps restarts the history (missing rows filled with the current state).
+Stamps follow :mod:`dpm_ros.stamps`: repeated odometry is answered again from a cache, late
+odometry is ignored, one more than ``stamp_window`` ahead of the clock is refused, and time going
+back (a restarted simulator, a bag loop) restarts the history and the pairing buffers; a gap in the
+stamps restarts the history (missing rows filled with the current state).
 Non-finite odometry is not published on; the history restarts.
 """
 
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
 from typing import Any
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
@@ -30,6 +31,7 @@ from sensor_msgs.msg import JointState
 
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.stamps import StampBuffer, Verdict
 
 NODE_NAME = "dpm_estimator"
 BUFFER = 64
@@ -53,6 +55,7 @@ SPECS = (
     ParamSpec("c_alpha_threshold", float("nan"), "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); NaN = the "
               "model's <model>.calibration.yaml (dpm-ros calibrate), else the model file's value", lo=0.0,
               lo_open=True, hi=1e8, unit="N/rad", allow_nan=True),
+    c.stamp_window_spec(),
     c.interface_spec(),
 )
 
@@ -81,11 +84,10 @@ class DpmEstimatorNode(Node):
             self.core = LatentEstimator(model, th)
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
-        self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
-        self._steer: OrderedDict[int, float] = OrderedDict()
-        self._vdes: OrderedDict[int, float] = OrderedDict()
-        self._last_ns = -1
-        self._last_msgs: tuple | None = None
+        self._odom: StampBuffer[c.OdomState] = StampBuffer(BUFFER)
+        self._steer: StampBuffer[float] = StampBuffer(BUFFER)
+        self._vdes: StampBuffer[float] = StampBuffer(BUFFER)
+        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
         self._prev_odom_ns: int | None = None      # stamp of the last odometry estimated on
         self._recorded: set[int] = set()           # stamps whose commands are in the history
         self._pending: c.OdomState | None = None   # odometry waiting for the previous commands
@@ -110,6 +112,15 @@ class DpmEstimatorNode(Node):
                                                           self.params["c_alpha_threshold"])
             self.core.c_alpha_threshold = th
 
+    def _restart(self) -> None:
+        """Time went back (a new timeline): the history and every pairing buffer start over."""
+        self.core.history.reset()
+        for buf in (self._odom, self._steer, self._vdes):
+            buf.clear()
+        self._recorded.clear()
+        self._pending = None
+        self._prev_odom_ns = None
+
     # ---- commands: pair (steering, v_des) with the odometry they answered -> history ----------
     def _try_record(self, ns: int) -> None:
         if ns in self._recorded:                 # resent commands: already in the history
@@ -131,7 +142,7 @@ class DpmEstimatorNode(Node):
         if steer is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        c.remember(self._steer, ns, steer, BUFFER)
+        self._steer.put(ns, steer)
         self._try_record(ns)
 
     def _on_v_des(self, msg: TwistStamped) -> None:
@@ -139,7 +150,7 @@ class DpmEstimatorNode(Node):
         if v is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        c.remember(self._vdes, ns, v, BUFFER)
+        self._vdes.put(ns, v)
         self._try_record(ns)
 
     # ---- odometry -> latent read-out ----------------------------------------------------------
@@ -148,23 +159,25 @@ class DpmEstimatorNode(Node):
         if state is None:
             return
         ns = state.t_ns
-        if ns == self._last_ns and self._last_msgs is not None:
-            for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), self._last_msgs):
+        verdict = self.odom_in.check(ns)
+        if verdict is Verdict.REPEAT:                # a resend: the cached estimate, if made already
+            for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff),
+                              self.odom_in.gate.cached(ns) or ()):
                 pub.publish(m)
             return
-        if ns < self._last_ns:
+        if not verdict.admitted:
             return
+        if verdict is Verdict.JUMP:
+            self._restart()
         if not all(math.isfinite(v) for v in (state.vx, state.vy, state.r)):
             self.get_logger().warning("non-finite odometry: no estimate, history restarted",
                                       throttle_duration_sec=5.0)
             self.core.history.reset()
             return
-        if self._pending is not None and ns == self._pending.t_ns:   # a resend while we wait
-            return
         if self._pending is not None:            # the commands for the one before never came
             pending, self._pending = self._pending, None
             self._estimate(pending)
-        c.remember(self._odom, ns, state, BUFFER)
+        self._odom.put(ns, state)
         if (self.wait_for_commands and self._prev_odom_ns is not None and self._prev_odom_ns not in self._recorded
                 and ns > self._prev_odom_ns):
             self._pending = state
@@ -188,8 +201,9 @@ class DpmEstimatorNode(Node):
             m.header.stamp, m.header.frame_id = stamp, self.io.frame("base_link")
         slip.vector.x, slip.vector.y = est.alpha_front, est.alpha_rear
         stiff.vector.x, stiff.vector.y, stiff.vector.z = est.c_alpha_rear, est.delta_c_alpha, self.core.c_alpha_threshold
-        self._last_ns, self._last_msgs = ns, (front, rear, slip, stiff)
-        for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), self._last_msgs):
+        msgs = (front, rear, slip, stiff)
+        self.odom_in.gate.answer(ns, msgs)
+        for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), msgs):
             pub.publish(m)
         self._try_record(ns)
 

@@ -5,9 +5,11 @@ the values of a :mod:`dpm_ros.driving` maneuver (``zigzag``, ``high_speed``, ``s
 ``random``) for ``(t − t_start, odometry)`` (t_start = the first odometry stamp).  The same
 commands the SMPPI controller will publish, so recorded data has the closed-loop input structure.
 It reads odometry only — never ground truth or friction; ``track`` gives the track maneuvers the
-centre line.  Repeated stamps (the lockstep simulator's resends) are answered again with the cached
-values without advancing the driver; older stamps are ignored.  A simulator reset (pose jump, time
-going on) is driven through like any other state.
+centre line.  Stamps follow :mod:`dpm_ros.stamps`: repeated stamps (the lockstep simulator's
+resends) are answered again with the cached values without advancing the driver, late ones are
+ignored, one more than ``stamp_window`` ahead of the clock is refused; time going back (a restarted
+simulator, a bag loop) starts the maneuver again (same seed) at that stamp.  A simulator reset with
+time going on (pose jump) is driven through like any other state.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from sensor_msgs.msg import JointState
 from dpm_ros.driving.maneuvers import MANEUVERS, TRACK_MANEUVERS, V_MAX, make_driver
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.stamps import Verdict
 
 NODE_NAME = "maneuver_driver"
 
@@ -45,6 +48,7 @@ SPECS = (
     ParamSpec("vehicle_config", "", "vehicle YAML (chassis + steering blocks: steering limit, wheelbase); "
               "'' = config/vehicle.yaml",
               dynamic=False),
+    c.stamp_window_spec(),
     c.interface_spec(),
 )
 
@@ -73,12 +77,13 @@ class ManeuverDriverNode(Node):
                 track = load_track(p["track"])
             except TrackError as err:
                 raise NodeConfigError(str(err)) from None
+        self._make = lambda: make_driver(maneuver, track, p["seed"], p["v_max"], vehicle)
         try:
-            self.driver = make_driver(maneuver, track, p["seed"], p["v_max"], vehicle)
+            self.driver = self._make()
         except (TrackError, ValueError) as err:
             raise NodeConfigError(str(err)) from None
         self.t_start_ns: int | None = None
-        self.last: tuple[int, float, float] | None = None  # (stamp, steer, v_des) last answered
+        self.odom_in = c.StampedInput(self, "odometry", p["stamp_window"])
         self.io = c.NodeInterface(self, p["interface"])
         self.pub_steer = self.io.pub(JointState, "steering_cmd")
         self.pub_vdes = self.io.pub(TwistStamped, "v_des")
@@ -88,18 +93,19 @@ class ManeuverDriverNode(Node):
 
     def answer(self, ns: int, state: c.OdomState) -> tuple[float, float] | None:
         """(steer, v_des) for odometry stamped ``ns``: new stamps advance the driver, the last
-        stamp again gives the cached answer, older stamps None."""
-        if self.last is not None:
-            last_ns, steer, v_des = self.last
-            if ns == last_ns:
-                return steer, v_des
-            if ns < last_ns:
-                return None
+        stamp again gives the cached answer, late or refused stamps None; a jump back restarts it."""
+        verdict = self.odom_in.check(ns)
+        if verdict is Verdict.REPEAT:
+            return self.odom_in.gate.cached(ns)
+        if not verdict.admitted:
+            return None
+        if verdict is Verdict.JUMP:
+            self.driver, self.t_start_ns = self._make(), None
         if self.t_start_ns is None:
             self.t_start_ns = ns
         steer, v_des = self.driver.command((ns - self.t_start_ns) * 1e-9,
                                            (state.x, state.y, state.yaw, state.vx, state.vy, state.r))
-        self.last = (ns, steer, v_des)
+        self.odom_in.gate.answer(ns, (steer, v_des))
         return steer, v_des
 
     def _on_odom(self, msg: Odometry) -> None:

@@ -5,8 +5,10 @@ odometry it answers.  With ``trigger: v_des`` (default) it computes once per v_d
 with the odometry of the same stamp (whichever arrives first is buffered), so lockstep runs are
 deterministic; with ``trigger: odom`` it computes on every odometry with the latest fresh v_des
 (external simulators whose odometry comes faster than v_des).  dt is the difference of the stamps
-of consecutive computations (first one: 1/rate_hz).  Duplicate stamps are answered again with the
-cached command (the integrator never runs twice for a stamp); older stamps are ignored.
+of consecutive computations (first one: 1/rate_hz).  Stamps follow :mod:`dpm_ros.stamps`: a
+repeated stamp is answered again with the cached command (the integrator never runs twice for a
+stamp), a late one is ignored, one more than ``stamp_window`` ahead of the clock is refused, and a
+jump back in time restarts the integrator and the pairing buffers (a restarted simulator, a bag loop).
 
 When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometry stamps) it brakes
 (throttle 0, brake ``stale_brake``) on each odometry until v_des comes back.
@@ -14,7 +16,6 @@ When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometr
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import fields
 from typing import Any
 
@@ -26,6 +27,7 @@ from sensor_msgs.msg import JointState
 from dpm_ros.control.pi import PIGains, PISpeedController
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
+from dpm_ros.stamps import StampBuffer, Verdict
 
 NODE_NAME = "pi_controller"
 BUFFER = 64  # stamps kept while waiting for the other half of a (v_des, odom) pair
@@ -68,6 +70,7 @@ SPECS = (
     ParamSpec("trigger", "v_des", "v_des: compute per v_des paired with the same-stamp odometry; "
               "odom: compute per odometry with the latest fresh v_des", choices=("v_des", "odom"),
               dynamic=False),
+    c.stamp_window_spec(),
     c.interface_spec(),
 )
 
@@ -100,10 +103,11 @@ class PIControllerNode(Node):
         self.controller = PISpeedController(gains_from_values(self.params.values()))
         self.trigger: str = self.params["trigger"]
         self._refresh()
-        self._odom: OrderedDict[int, OdomState] = OrderedDict()
-        self._pending_vdes: OrderedDict[int, float] = OrderedDict()
-        self._last_answer_ns = -1
-        self._last_answer: JointState | None = None
+        self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
+        self._pending_vdes: StampBuffer[float] = StampBuffer(BUFFER)
+        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
+        self.vdes_in = c.StampedInput(self, "v_des", self.params["stamp_window"])
+        self._last: tuple[int, JointState] | None = None     # the last answer (replayed for its stamp)
         self._prev_ns: int | None = None
         self._first_odom_ns: int | None = None
         self._latest_odom_ns: int | None = None
@@ -132,18 +136,25 @@ class PIControllerNode(Node):
     def _answer(self, ns: int, throttle: float, brake: float) -> None:
         msg = c.pedal_cmd_msg(ns, throttle, brake, self.io.frame("base_link"))
         self.pub.publish(msg)
-        self._last_answer_ns = ns
-        self._last_answer = msg
-        for buf in (self._odom, self._pending_vdes):
-            for k in [k for k in buf if k <= ns]:
-                del buf[k]
+        self._last = (ns, msg)
+        self._odom.discard_through(ns)
+        self._pending_vdes.discard_through(ns)
 
-    def _repeat_or_ignore(self, ns: int) -> bool:
-        """True when ``ns`` was answered already (answer repeated) or is older (ignored)."""
-        if ns == self._last_answer_ns and self._last_answer is not None:
-            self.pub.publish(self._last_answer)
-            return True
-        return ns < self._last_answer_ns
+    def _replay(self, ns: int) -> None:
+        """A stamp answered already: the cached command again, nothing recomputed."""
+        if self._last is not None and self._last[0] == ns:
+            self.pub.publish(self._last[1])
+
+    def _restart(self) -> None:
+        """Time went back (a new timeline): integrator, pairing buffers and v_des history start over."""
+        self.controller.reset()
+        self._odom.clear()
+        self._pending_vdes.clear()
+        self._last = None
+        self._prev_ns = None
+        self._first_odom_ns = self._latest_odom_ns = self._latest_vdes_ns = None
+        self._latest_vdes = 0.0
+        self.vdes_in.gate.reset()
 
     def _compute(self, ns: int, v_des: float) -> None:
         state = self._odom[ns]
@@ -158,9 +169,14 @@ class PIControllerNode(Node):
         if state is None:
             return
         ns = state.t_ns
-        if self._repeat_or_ignore(ns):
+        verdict = self.odom_in.check(ns)
+        if verdict is Verdict.REPEAT:
+            self._replay(ns)
+        if not verdict.admitted:
             return
-        c.remember(self._odom, ns, state, BUFFER)
+        if verdict is Verdict.JUMP:
+            self._restart()
+        self._odom.put(ns, state)
         if self._first_odom_ns is None:
             self._first_odom_ns = ns
         self._latest_odom_ns = max(ns, self._latest_odom_ns or ns)
@@ -185,17 +201,24 @@ class PIControllerNode(Node):
         if v_des is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        if self._latest_vdes_ns is None or ns >= self._latest_vdes_ns:
+        clock = c.node_clock_ns(self)      # no clock: v_des answers odometry, so bound it by the newest
+        verdict = self.vdes_in.check(ns, clock if clock is not None else self.odom_in.gate.newest)
+        if verdict in (Verdict.FUTURE, Verdict.LATE):
+            return
+        if verdict.admitted:
             self._latest_vdes_ns, self._latest_vdes = ns, v_des
         if self.stale and (self._latest_odom_ns is None or self._latest_odom_ns - ns <= self.timeout_ns):
             self.stale = False
             self.get_logger().info("v_des back: resuming speed control")
-        if self.trigger != "v_des" or self._repeat_or_ignore(ns):
+        if self.trigger != "v_des":
+            return
+        if self._last is not None and ns <= self._last[0]:     # answered already (a resend) or older
+            self._replay(ns)
             return
         if ns in self._odom:
             self._compute(ns, v_des)
         else:
-            c.remember(self._pending_vdes, ns, v_des, BUFFER)
+            self._pending_vdes.put(ns, v_des)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -3,8 +3,10 @@
 For odometry stamped t it publishes ``vehicle/steering_cmd`` and ``vehicle/v_des`` stamped t, with
 the values of :func:`dpm_ros.control.profile.load_profile` at t − t_start (t_start = the first
 odometry stamp).  After the profile ends the last values are held; with ``exit_when_done`` the node
-exits 0 once it has answered an odometry at or past the end.  Repeated stamps (the lockstep
-simulator's resends) are answered again with the same values.
+exits 0 once it has answered an odometry at or past the end.  Stamps follow :mod:`dpm_ros.stamps`:
+repeated stamps (the lockstep simulator's resends) are answered again with the same values, late
+ones are ignored, one more than ``stamp_window`` ahead of the clock is refused, and time going back
+(a restarted simulator, a bag loop) starts the profile again at that stamp.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from sensor_msgs.msg import JointState
 from dpm_ros.control.profile import load_profile
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import BOOL, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.stamps import Verdict
 
 NODE_NAME = "profile_driver"
 
@@ -34,6 +37,7 @@ SPECS = (
     ParamSpec("profile", "demo", "profile name (config/profiles/<name>.yaml) or YAML path", dynamic=False),
     ParamSpec("exit_when_done", False, "exit 0 after answering the first odometry past the profile's end",
               kind=BOOL),
+    c.stamp_window_spec(),
     c.interface_spec(),
 )
 
@@ -51,6 +55,7 @@ class ProfileDriverNode(Node):
         except ValueError as err:
             raise NodeConfigError(str(err)) from None
         self.t_start_ns: int | None = None
+        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
         self.finished = Future()
         self.exit_code = 0
         self.io = c.NodeInterface(self, self.params["interface"])
@@ -63,7 +68,10 @@ class ProfileDriverNode(Node):
         if self.finished.done() or self.io.odom_state(msg) is None:
             return
         ns = c.stamp_to_ns(msg.header.stamp)
-        if self.t_start_ns is None:
+        verdict = self.odom_in.check(ns)
+        if verdict not in (Verdict.NEW, Verdict.JUMP, Verdict.REPEAT):
+            return
+        if self.t_start_ns is None or verdict is Verdict.JUMP:
             self.t_start_ns = ns
         tau = (ns - self.t_start_ns) * 1e-9
         steer, v_des = self.profile(tau)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import OrderedDict
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -34,6 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dpm_ros.mppi.settings import DEFAULTS
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.stamps import StampBuffer, Verdict, newest_admitted
 
 NODE_NAME = "smppi_controller"
 BUFFER = 64
@@ -82,6 +82,7 @@ SPECS = (
               choices=("odom", "timer"), dynamic=False),
     ParamSpec("odom_timeout", 0.5, "trigger timer: no new odometry for this long -> v_des 0, steering held",
               lo=0.0, lo_open=True, hi=60.0, unit="s"),
+    c.stamp_window_spec(),
     c.interface_spec(),
 )
 
@@ -124,9 +125,13 @@ class SmppiControllerNode(Node):
         self.core = build_controller(self.values, self.track, model=model, compile_now=False)
         self.risk_aware = bool(p["risk_aware"])
         self.wait_for_risk = bool(p["wait_for_risk"])
-        self._odom: OrderedDict[int, c.OdomState] = OrderedDict()
-        self._risk: OrderedDict[int, float] = OrderedDict()
+        self._odom: StampBuffer[c.OdomState] = StampBuffer(BUFFER)
+        self._risk: StampBuffer[float] = StampBuffer(BUFFER)
         self._latest_risk: tuple[int, float] | None = None
+        self.odom_in = c.StampedInput(self, "odometry", p["stamp_window"])
+        self.risk_in = c.StampedInput(self, "ΔCα estimate", p["stamp_window"])
+        self.skipped_odometry = 0            # states of a backlog never answered (a newer one was waiting)
+        self._odom_sub = None
         self._last: tuple[int, JointState, TwistStamped] | None = None
         self.cycle_s = 0.0
         self.where = where
@@ -174,7 +179,7 @@ class SmppiControllerNode(Node):
         self.pub_diag = io.pub(DiagnosticArray, "diagnostics")
         self.pub_rollouts = io.pub(MarkerArray, "rollouts")
         self.pub_track = io.pub(MarkerArray, "track")
-        io.sub(Odometry, "odom", self._on_odom)
+        self._odom_sub = io.sub(Odometry, "odom", self._on_odom)
         if self.risk_aware:
             io.sub(Vector3Stamped, "cornering_stiffness", self._on_risk)
         if p["publish_track"]:
@@ -246,31 +251,63 @@ class SmppiControllerNode(Node):
         d = float(msg.vector.y)
         if not math.isfinite(d):
             return
-        if self._latest_risk is None or ns >= self._latest_risk[0]:
+        clock = c.node_clock_ns(self)      # no clock: an estimate answers odometry, bound it by the newest
+        verdict = self.risk_in.check(ns, clock if clock is not None else self.odom_in.gate.newest)
+        if verdict in (Verdict.FUTURE, Verdict.LATE):
+            return
+        if verdict.admitted:
             self._latest_risk = (ns, d)
         if self.wait_for_risk:
-            c.remember(self._risk, ns, d, BUFFER)
+            self._risk.put(ns, d)
             if ns in self._odom:
                 self._compute(ns, self._odom.pop(ns), self._risk.pop(ns))
 
+    def _restart(self) -> None:
+        """Time went back (a new timeline): plan warm start, model history and risk pairing start over."""
+        with self._core_lock:
+            self.core.reset()
+        self._odom.clear()
+        self._risk.clear()
+        self._latest_risk = None
+        self._last = None
+        self.risk_in.gate.reset()
+        if self.loop is not None:
+            self.loop.restart()
+
     def _on_odom(self, msg: Odometry) -> None:
-        state = self.io.odom_state(msg)
-        if state is None:
-            return
+        """Odometry and any backlog queued behind it: only the newest admitted state is answered
+        (dpm_ros.stamps), so a burst costs one answer, not one per queued message."""
+        batch = [msg] + (c.take_queued(self._odom_sub) if self._odom_sub is not None else [])
+        checked = []
+        for m in batch:
+            state = self.io.odom_state(m)
+            if state is None:
+                continue
+            verdict = self.odom_in.check(state.t_ns)
+            if verdict is Verdict.JUMP:
+                self._restart()
+            checked.append((verdict, state))
+        skipped, pick = newest_admitted(checked)
+        self.skipped_odometry += len(skipped)
+        if skipped:
+            self.get_logger().warning(f"odometry backlog: answered the newest of {len(skipped) + 1} queued states "
+                                      f"({self.skipped_odometry} skipped so far)", throttle_duration_sec=5.0)
+        if pick is not None:
+            self._on_state(*pick)
+
+    def _on_state(self, verdict: Verdict, state: c.OdomState) -> None:
         ns = state.t_ns
         if self.loop is not None:
-            if all(math.isfinite(v) for v in state[1:]):
+            if verdict is not Verdict.REPEAT and all(math.isfinite(v) for v in state[1:]):
                 self.loop.on_state(ns, state)
-            else:
+            elif verdict is not Verdict.REPEAT:
                 self.get_logger().warning("non-finite odometry ignored", throttle_duration_sec=5.0)
             return
-        if self._last is not None:
-            if ns == self._last[0]:
+        if verdict is Verdict.REPEAT:                # a lockstep resend: the same answer, nothing recomputed
+            if self._last is not None and ns == self._last[0]:
                 self.pub_steer.publish(self._last[1])
                 self.pub_vdes.publish(self._last[2])
-                return
-            if ns < self._last[0]:
-                return
+            return
         if not all(math.isfinite(v) for v in state[1:]):
             self.get_logger().warning("non-finite odometry: commanding steer 0 and stop", throttle_duration_sec=5.0)
             self._publish(ns, 0.0, 0.0)
@@ -282,7 +319,7 @@ class SmppiControllerNode(Node):
             if ns in self._risk:
                 self._compute(ns, state, self._risk.pop(ns))
             else:
-                c.remember(self._odom, ns, state, BUFFER)
+                self._odom.put(ns, state)
         else:
             fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"])
             self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)

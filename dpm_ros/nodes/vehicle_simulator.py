@@ -7,13 +7,16 @@ Modes (``mode`` parameter):
 
 * ``realtime`` – a steady wall timer at ``rate_hz × speed_factor`` steps with the latest commands.
 * ``lockstep`` – after publishing odom(t_k) the simulator waits until every input in
-  ``lockstep_inputs`` has a message stamped ≥ t_k, then steps; results do not depend on CPU speed.
+  ``lockstep_inputs`` has a message stamped t_k, then steps; results do not depend on CPU speed.
   While waiting it republishes odom(t_k) every ``lockstep_resend`` wall seconds; after
   ``lockstep_timeout`` wall seconds it steps with the held command (never at t_0: the first step
   waits for the first commands).  See ``msg_docs/lockstep.md``.
 
 In both modes a command older than ``command_timeout`` sim seconds is replaced by failsafe braking
 (throttle 0, brake ``failsafe_brake``; steering is held).  The node never uses sim time itself.
+Command stamps follow :mod:`dpm_ros.stamps` against the simulator's own time: a command stamped
+after the current state is refused (it answers nothing published and would otherwise be held,
+making every later command look old); one older than the held command is ignored.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dpm_ros.nodes import common as c
+from dpm_ros.stamps import Verdict
 from dpm_ros.nodes.common import (
     BOOL,
     INT,
@@ -172,6 +176,9 @@ class VehicleSimulatorNode(Node):
         self.cmd_rx = {"steering": now, "pedals": now}
         self.have_cmd = {"steering": False, "pedals": False}
         self.stale = {"steering": False, "pedals": False}
+        # the stamp protocol on commands: against the sim's own time, nothing ahead of it (dpm_ros.stamps)
+        self.cmd_inputs = {"steering": c.StampedInput(self, "steering command", 1.0),
+                           "pedals": c.StampedInput(self, "pedal command", 1.0)}
         self._refresh_settings()
 
         # lockstep bookkeeping
@@ -261,22 +268,24 @@ class VehicleSimulatorNode(Node):
             self.stale[which] = False
             self.get_logger().info(f"{'pedal' if which == 'pedals' else which} commands back")
 
-    def _out_of_order(self, which: str, msg: JointState) -> bool:
-        """An older stamp than the command already held is late: ignore it (never step backwards)."""
+    def _admitted(self, which: str, msg: JointState) -> bool:
+        """The stamp protocol on a command (dpm_ros.stamps): one stamped after the current sim time
+        answers no published state and is refused (it would be held and make every later command look
+        old); one older than the command held is late and ignored (never step backwards)."""
         ns = c.stamp_to_ns(msg.header.stamp)
-        if ns < self.cmd_stamp[which]:
+        verdict = self.cmd_inputs[which].check(ns, clock_ns=self.now_ns, future_ns=0)
+        if verdict is Verdict.LATE:
             self.get_logger().warning(f"ignored out-of-order {which} command stamped {ns * 1e-9:.3f} s "
                                       f"(holding {self.cmd_stamp[which] * 1e-9:.3f} s)", throttle_duration_sec=2.0)
-            return True
-        return False
+        return verdict not in (Verdict.LATE, Verdict.FUTURE)
 
     def _on_steering(self, msg: JointState) -> None:
-        if self._out_of_order("steering", msg):
-            return
         try:
             steer = c.steering_from_msg(msg)
         except CommandError as err:
             self.get_logger().warning(f"rejected steering_cmd: {err}", throttle_duration_sec=2.0)
+            return
+        if not self._admitted("steering", msg):
             return
         self.steer = max(-self.max_steer, min(self.max_steer, steer))
         self.cmd_stamp["steering"] = c.stamp_to_ns(msg.header.stamp)
@@ -284,13 +293,14 @@ class VehicleSimulatorNode(Node):
         self._lockstep_try()
 
     def _on_pedals(self, msg: JointState) -> None:
-        if self._out_of_order("pedals", msg):
-            return
         try:
-            self.throttle, self.brake = c.pedals_from_msg(msg)
+            pedals = c.pedals_from_msg(msg)
         except CommandError as err:
             self.get_logger().warning(f"rejected pedal_cmd: {err}", throttle_duration_sec=2.0)
             return
+        if not self._admitted("pedals", msg):
+            return
+        self.throttle, self.brake = pedals
         self.cmd_stamp["pedals"] = c.stamp_to_ns(msg.header.stamp)
         self._command_back("pedals")
         self._lockstep_try()

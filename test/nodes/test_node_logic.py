@@ -170,6 +170,7 @@ def test_simulator_ignores_out_of_order_commands(context):
 
     node = VehicleSimulatorNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep")])
     try:
+        node._offset_ns = 10 * MS100  # sim time 1.0 s: the commands below answer published states
         node._on_steering(c.steering_cmd_msg(5 * MS100, 0.1))
         node._on_steering(c.steering_cmd_msg(3 * MS100, -0.2))  # late
         assert node.steer == pytest.approx(0.1) and node.cmd_stamp["steering"] == 5 * MS100

@@ -1,0 +1,153 @@
+"""The stamp protocol over real node processes (msg_docs/stamps.md): future stamps, bursts, time jumps.
+
+Each case ran the loop into the ground before dpm_ros.stamps: a single odometry stamped 10⁶ s ahead
+made the simulator hold that stamp and ignore every later command (failsafe braking); a 10x
+odometry burst was answered message by message (tens of seconds behind); a stamp going back was
+ignored for good.  The test process plays the injector or the simulator itself.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from nav_msgs.msg import Odometry
+
+from dpm_ros.graph.monitor import GraphMonitor, unique_by_stamp
+from dpm_ros.graph.processes import NodeGraph
+from dpm_ros.nodes import common as c
+from dpm_ros.paths import config_dir
+
+START_TIMEOUT = 60.0
+RUN_TIMEOUT = 120.0
+DT_NS = 100_000_000
+SPEED = 8.0
+
+
+def config(name: str) -> Path:
+    return config_dir() / name
+
+
+def write_profile(folder: Path, v: float, duration: float) -> Path:
+    path = folder / "cruise.yaml"
+    path.write_text(f"name: cruise\npoints:\n  - [0.0, 0.0, {v}]\n  - [{duration}, 0.0, {v}]\n", encoding="utf-8")
+    return path
+
+
+def odom_msg(ns: int, x: float = 0.0, vx: float = SPEED) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = c.ns_to_stamp(ns)
+    msg.header.frame_id, msg.child_frame_id = "map", "base_link"
+    msg.pose.pose.position.x = x
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x = vx
+    return msg
+
+
+def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
+    """One odometry stamped 10⁶ s ahead, injected into a running lockstep graph: the loop goes on
+    with fresh commands (no failsafe, no out-of-order commands, the car holds its speed) and the
+    nodes that saw it log the refusal with a count."""
+    duration = 60.0
+    profile = write_profile(tmp_path, SPEED, duration)
+    with GraphMonitor(topics=("odom", "actuators")) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
+        inject = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
+        sim = graph.start("vehicle_simulator", params_files=[config("vehicle_simulator.yaml")],
+                          params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration,
+                                  "wait_for_subscribers": 3, "lockstep_timeout": 30.0})
+        assert mon.wait_for_publishers(("odom", "actuators"), timeout=START_TIMEOUT), sim.log()
+        pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
+        drv = graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
+                          params={"profile": str(profile)})
+        assert mon.wait_for_subscribers(inject, 2, timeout=START_TIMEOUT), graph.logs()   # PI and driver
+        assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].t_ns >= 5 * 10**9, timeout=RUN_TIMEOUT), \
+            graph.logs()
+        t_inject = mon.odom[-1].t_ns
+        assert t_inject < (duration - 10.0) * 1e9, "the run ended before the injection"
+        inject.publish(odom_msg(t_inject + 10**6 * 10**9, x=40.0))
+        assert mon.spin_until(lambda: sim.returncode is not None, timeout=RUN_TIMEOUT), sim.log()
+        assert sim.returncode == 0, sim.log()
+        mon.spin_for(0.5)
+        bogus = t_inject + 10**6 * 10**9
+        odom = [r for r in unique_by_stamp(mon.odom) if r.t_ns != bogus]   # our own injection
+        rcs = graph.stop_all()
+        assert all(rc == 0 for rc in rcs.values()), (rcs, graph.logs())
+        logs = graph.logs()
+    for text in logs.values():
+        assert "Traceback" not in text, text
+    end = round(duration * 1e9)
+    assert [r.t_ns for r in odom] == list(range(0, end + 1, DT_NS)), "the simulator did not step every period"
+    assert "out-of-order" not in sim.log() and "stale pedal commands" not in sim.log(), sim.log()
+    assert "stepping with the held command" not in sim.log(), sim.log()
+    after = [r.vx for r in odom if r.t_ns >= t_inject + 3 * 10**9]
+    assert len(after) > 50 and min(after) > SPEED - 0.5, f"speed fell after the injection: {min(after):.2f} m/s"
+    for node in (pi, drv):
+        assert "refused odometry stamped" in node.log() and "1 refused" in node.log(), node.log()
+
+
+class FakeSimulator:
+    """The test process as a lockstep simulator: /clock + odometry, waits for the answers, re-sends."""
+
+    def __init__(self, mon: GraphMonitor) -> None:
+        self.mon = mon
+        self.pub_odom = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
+        self.pub_clock = mon.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS)
+
+    def send(self, ns: int) -> None:
+        self.pub_clock.publish(c.clock_msg(ns))
+        self.pub_odom.publish(odom_msg(ns, x=ns * 1e-9 * SPEED))
+
+    def answered(self, ns: int, after: float) -> bool:
+        return any(r.t_ns == ns and r.wall >= after for r in self.mon.steering_cmd) and \
+            any(r.t_ns == ns and r.wall >= after for r in self.mon.pedal_cmd)
+
+    def step(self, ns: int, timeout: float) -> float | None:
+        """Publish ``ns`` (re-sent every 0.1 s) until both answers for it are in; the wall latency."""
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            self.send(ns)
+            if self.mon.spin_until(lambda: self.answered(ns, t0), timeout=0.1):
+                return time.monotonic() - t0
+        return None
+
+
+def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
+    """SMPPI controller + PI against the test process as simulator.  (1) lockstep for 1 s; (2) a
+    burst of odometry at 10x the rate for 3 s; (3) back at 10 Hz, each state is answered within a
+    period plus one plan, not after the backlog; (4) the stamps go back to 0 (a restarted
+    simulator): the nodes reset their histories and answer the new timeline."""
+    ctrl_params = {"compile": False, "samples": 512, "track": "flat_ground", "publish_track": False}
+    with GraphMonitor(topics=("steering_cmd", "pedal_cmd")) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
+        fake = FakeSimulator(mon)
+        ctrl = graph.start("smppi_controller", params_files=[config("smppi_controller.yaml")], params=ctrl_params)
+        pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
+        assert mon.wait_for_publishers(("steering_cmd", "pedal_cmd"), timeout=START_TIMEOUT), graph.logs()
+        assert mon.spin_until(lambda: fake.pub_odom.get_subscription_count() >= 2, timeout=START_TIMEOUT)
+        ns = 0
+        normal = []
+        for _ in range(10):                                  # (1) lockstep
+            lat = fake.step(ns, timeout=30.0)
+            assert lat is not None, graph.logs()
+            normal.append(lat)
+            ns += DT_NS
+        t_burst = time.monotonic()                           # (2) 300 states at 100 Hz
+        for k in range(300):
+            fake.send(ns + k * DT_NS // 10)
+            mon.spin_until(lambda: False, timeout=max(0.0, t_burst + (k + 1) * 0.01 - time.monotonic()))
+        ns += 300 * DT_NS // 10
+        after = []
+        for _ in range(5):                                   # (3) 10 Hz again
+            lat = fake.step(ns, timeout=3.0)
+            assert lat is not None, f"state {ns * 1e-9:.2f} s not answered within 3 s after the burst\n{ctrl.log()}"
+            after.append(lat)
+            ns += DT_NS
+        budget = max(normal) + 0.1 + 0.5                     # one period (+ scheduling slack on a shared CPU)
+        assert after[0] <= budget, (after, normal)
+        for k in range(10):                                  # (4) time goes back to 0
+            lat = fake.step(k * DT_NS, timeout=5.0)
+            assert lat is not None, f"stamp {k * 0.1:.1f} s after the jump back not answered\n{graph.logs()}"
+        rcs = graph.stop_all()
+        assert all(rc == 0 for rc in rcs.values()), (rcs, graph.logs())
+    for node in (ctrl, pi):
+        assert "time went back" in node.log(), node.log()
+        assert "Traceback" not in node.log(), node.log()
