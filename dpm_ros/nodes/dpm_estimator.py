@@ -16,6 +16,8 @@ odometry is ignored, one more than ``stamp_window`` ahead of the clock is refuse
 back (a restarted simulator, a bag loop) restarts the history and the pairing buffers; a gap in the
 stamps restarts the history (missing rows filled with the current state).
 Non-finite odometry is not published on; the history restarts.
+Health goes to ``/diagnostics`` (``dpm_estimator/latent``): OK about once a second with the
+estimate count and latency, WARN at once with the reason and its counter on a non-finite odometry.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.nodes import common as c
+from dpm_ros.nodes import diagnostics
 from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
 from dpm_ros.stamps import StampBuffer, Verdict
 
@@ -98,6 +101,10 @@ class DpmEstimatorNode(Node):
         self.pub_rear = io.pub(WrenchStamped, "rear_axle_force")
         self.pub_slip = io.pub(Vector3Stamped, "estimator_slip_angles")
         self.pub_stiff = io.pub(Vector3Stamped, "cornering_stiffness")
+        self.pub_diag_all = diagnostics.aggregate_publisher(self)
+        self.estimates = 0
+        self.non_finite_odometry = 0
+        self._diag_wall = -math.inf                # monotonic s of the last OK report
         io.sub(Odometry, "odom", self._on_odom)
         io.sub(JointState, "steering_cmd", self._on_steering)
         io.sub(TwistStamped, "v_des", self._on_v_des)
@@ -173,6 +180,9 @@ class DpmEstimatorNode(Node):
             self.get_logger().warning("non-finite odometry: no estimate, history restarted",
                                       throttle_duration_sec=5.0)
             self.core.history.reset()
+            self.non_finite_odometry += 1
+            self._publish_diag(ns, diagnostics.DiagnosticStatus.WARN, "non-finite odometry: no estimate, history "
+                               f"restarted ({self.non_finite_odometry} so far)")
             return
         if self._pending is not None:            # the commands for the one before never came
             pending, self._pending = self._pending, None
@@ -205,7 +215,16 @@ class DpmEstimatorNode(Node):
         self.odom_in.gate.answer(ns, msgs)
         for pub, m in zip((self.pub_front, self.pub_rear, self.pub_slip, self.pub_stiff), msgs):
             pub.publish(m)
+        self.estimates += 1
+        if time.monotonic() - self._diag_wall >= 1.0:
+            self._diag_wall = time.monotonic()
+            self._publish_diag(ns, diagnostics.DiagnosticStatus.OK, "ok")
         self._try_record(ns)
+
+    def _publish_diag(self, ns: int, level: int, message: str) -> None:
+        self.pub_diag_all.publish(diagnostics.status_array(ns, f"{NODE_NAME}/latent", level, message, (
+            ("estimates", self.estimates), ("latency_ms", 1000.0 * self.latency_s),
+            ("non_finite_odometry", self.non_finite_odometry))))
 
 
 def main(args: list[str] | None = None) -> int:

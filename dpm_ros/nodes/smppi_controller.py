@@ -10,7 +10,8 @@ to the law's v_min, the cautious fallback).  Friction is unknown to it: it never
 
 Also publishes the predicted trajectory (``controller/predicted_path``, nav_msgs/Path in ``map``),
 optionally a subsample of rollouts and the track edges (visualization_msgs/MarkerArray), and
-``controller/diagnostics`` (cycle time, min cost, effective sample size, v_ref), and once it is
+``controller/diagnostics``, also on ``/diagnostics`` (cycle time, min cost, effective sample size, v_ref;
+level WARN/ERROR with the reason and per-reason counters while a fallback is active: msg_docs/diagnostics.md), and once it is
 ready (model compiled and warm, subscribed) one latched ``controller/status`` report with
 ``ready: true`` and its pid, which ``dpm-ros up`` waits for.  Parameters are
 validated on change; the sampling and cost parameters apply from the next iteration.
@@ -32,6 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from dpm_ros.mppi.settings import DEFAULTS
 from dpm_ros.nodes import common as c
+from dpm_ros.nodes import diagnostics
 from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, ParamSpec
 from dpm_ros.stamps import StampBuffer, Verdict, newest_admitted
 
@@ -177,6 +179,7 @@ class SmppiControllerNode(Node):
         self.pub_vdes = io.pub(TwistStamped, "v_des")
         self.pub_path = io.pub(Path, "predicted_path")
         self.pub_diag = io.pub(DiagnosticArray, "diagnostics")
+        self.pub_diag_all = diagnostics.aggregate_publisher(self)
         self.pub_rollouts = io.pub(MarkerArray, "rollouts")
         self.pub_track = io.pub(MarkerArray, "track")
         self._odom_sub = io.sub(Odometry, "odom", self._on_odom)
@@ -309,9 +312,12 @@ class SmppiControllerNode(Node):
                 self.pub_vdes.publish(self._last[2])
             return
         if not all(math.isfinite(v) for v in state[1:]):
-            self.get_logger().warning("non-finite odometry: commanding steer 0 and stop", throttle_duration_sec=5.0)
-            self._publish(ns, 0.0, 0.0)
-            self.core.reset()
+            with self._core_lock:                    # the core's documented fallback: no plan, no NaN
+                out = self.core.fallback()
+            self.get_logger().warning(f"non-finite odometry: steering held at {out.steer:.3f} rad, v_des ramping "
+                                      f"down ({out.v_des:.2f} m/s)", throttle_duration_sec=5.0)
+            self._publish(ns, out.steer, out.v_des)
+            self._publish_plan(ns, out, None)
             return
         if not self.risk_aware:
             self._compute(ns, state, None)
@@ -351,24 +357,27 @@ class SmppiControllerNode(Node):
 
     def _publish_plan(self, ns: int, out, delta_c_alpha: float | None, extra: tuple = ()) -> None:
         stamp = c.ns_to_stamp(ns)
+        level, message = diagnostics.controller_status(out.fallback, self.core.fallbacks)
+        counters = (*diagnostics.fallback_values(self.core.fallbacks), *extra)
+        if out.plan is None:                          # a fallback without a plan: commands only
+            self._publish_diag(ns, message, level, (("v_des", out.v_des), ("steer", out.steer), *counters))
+            return
         # the path is a one-sample rollout of the optimal sequence (≈ 9 ms at K = 2048, T = 30 on this
         # CPU, per-step dispatch): made only for a subscriber, as in lockstep it delays the next answer
         if self.pub_path.get_subscription_count() > 0:
             self.pub_path.publish(path_msg(stamp, out.plan.trajectory, self.io.frame("map")))
         if out.plan.rollouts is not None and int(self.params["publish_rollouts"]):
             self.pub_rollouts.publish(rollout_markers(stamp, out.plan.rollouts, self.io.frame("map")))
-        self._publish_diag(ns, "ok", DiagnosticStatus.OK, (
+        self._publish_diag(ns, message, level, (
             ("cycle_ms", 1000 * self.cycle_s), ("plan_ms", 1000 * out.plan.seconds), ("min_cost", out.plan.min_cost),
             ("mean_cost", out.plan.mean_cost), ("effective_samples", out.plan.effective_samples),
-            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha), *extra))
+            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha), *counters))
 
     def _publish_diag(self, ns: int, message: str, level: int, values) -> None:
-        diag = DiagnosticArray()
-        diag.header.stamp = c.ns_to_stamp(ns)
-        st = DiagnosticStatus(level=level, name=f"{NODE_NAME}/smppi", hardware_id="dpm_ros", message=message)
-        st.values = [KeyValue(key=k, value=f"{v:.6g}") for k, v in values]
-        diag.status = [st]
+        """The same status on ``controller/diagnostics`` and ``/diagnostics``."""
+        diag = diagnostics.status_array(ns, f"{NODE_NAME}/smppi", level, message, values)
         self.pub_diag.publish(diag)
+        self.pub_diag_all.publish(diag)
 
     # ---- trigger timer: the realtime loop ---------------------------------------------------------
     def _on_poll(self) -> None:

@@ -91,8 +91,10 @@ def test_controller_answers_repeats_from_cache_ignores_old_and_stops_on_nan(make
     assert sent[2:] == first
     node._on_odom(odom(0))                                 # older: ignored
     assert len(sent) == 4
-    node._on_odom(odom(200_000_000, vx=math.nan))          # non-finite: steer 0, stop
-    assert sent[-2:] == [("steer", 200_000_000, 0.0), ("v", 200_000_000, 0.0)]
+    node._on_odom(odom(200_000_000, vx=math.nan))          # non-finite: steering held, v_des one step down
+    held, v = first[0][2], first[1][2]
+    assert sent[-2][:2] == ("steer", 200_000_000) and sent[-2][2] == pytest.approx(held)
+    assert sent[-1][:2] == ("v", 200_000_000) and sent[-1][2] == pytest.approx(max(0.0, v - 3.0 * 0.1))
 
 
 def test_controller_predicts_the_path_only_for_a_subscriber(make):

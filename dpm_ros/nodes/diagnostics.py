@@ -1,0 +1,56 @@
+"""Diagnostics shared by the nodes: status levels for the core's fallback reasons, and ``/diagnostics``.
+
+Every node that reports its health publishes the same ``diagnostic_msgs/DiagnosticArray`` on its
+own topic (``controller/diagnostics``) and on ``/diagnostics``, the topic ``diagnostic_aggregator``
+and ``rqt_robot_monitor`` read.  The simulator's ``ground_truth/vehicle_status`` is ground truth,
+not health, and is not mirrored there (``msg_docs/diagnostics.md``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from dpm_ros.nodes import common as c
+
+TOPIC = "/diagnostics"
+QOS = QoSProfile(depth=10)          # what diagnostic_updater offers: reliable, volatile, keep last 10
+HARDWARE_ID = "dpm_ros"
+
+#: the controller core's fallback reasons (dpm_ros.mppi.controller.FALLBACKS) -> (level, message)
+CONTROLLER_FALLBACKS: dict[str | None, tuple[int, str]] = {
+    None: (DiagnosticStatus.OK, "ok"),
+    "infeasible": (DiagnosticStatus.WARN, "infeasible: no sample had a finite cost; previous plan shifted"),
+    "non_finite_input": (DiagnosticStatus.ERROR, "non-finite odometry: steering held, v_des ramping down"),
+}
+
+
+def controller_status(fallback: str | None, counts: Mapping[str, int]) -> tuple[int, str]:
+    """(level, message) for one controller answer; the message carries the reason's count."""
+    level, message = CONTROLLER_FALLBACKS.get(fallback, (DiagnosticStatus.ERROR, f"unknown fallback {fallback}"))
+    if fallback is not None:
+        message = f"{message} ({counts.get(fallback, 0)} so far)"
+    return level, message
+
+
+def fallback_values(counts: Mapping[str, int]) -> tuple[tuple[str, int], ...]:
+    """The per-reason counters as diagnostic key/values (``fallback_<reason>``)."""
+    return tuple((f"fallback_{name}", int(n)) for name, n in sorted(counts.items()))
+
+
+def status_array(ns: int, name: str, level: int, message: str, values: Iterable[tuple[str, object]]) -> DiagnosticArray:
+    """One DiagnosticArray stamped ``ns`` with a single status; floats as %.6g."""
+    diag = DiagnosticArray()
+    diag.header.stamp = c.ns_to_stamp(ns)
+    st = DiagnosticStatus(level=level, name=name, hardware_id=HARDWARE_ID, message=message)
+    st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values]
+    diag.status = [st]
+    return diag
+
+
+def aggregate_publisher(node: Node):
+    """The node's publisher on ``/diagnostics`` (absolute: not remapped by the interface file)."""
+    return node.create_publisher(DiagnosticArray, TOPIC, QOS)

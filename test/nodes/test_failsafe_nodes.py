@@ -1,0 +1,134 @@
+"""The failure paths as the nodes show them (issue [F] part 4, [G] /diagnostics).
+
+Controller: a non-finite odometry is answered with the core's fallback (steering held, v_des one
+step down at 3 m/s²) and a status at ERROR; an infeasible iteration with one at WARN; both carry
+the reason and a counter, on ``controller/diagnostics`` and ``/diagnostics``.  Estimator: WARN on
+``/diagnostics`` for a non-finite odometry.  Also over a controller started as a process.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+
+from dpm_ros.nodes import common as c
+from dpm_ros.nodes.dpm_estimator import DpmEstimatorNode
+from dpm_ros.nodes.smppi_controller import SmppiControllerNode
+
+FAST = {"samples": 16, "horizon": 5, "compile": False}
+
+
+def odom(ns: int, vx: float = 8.0) -> Odometry:
+    m = Odometry()
+    m.header.stamp = c.ns_to_stamp(ns)
+    m.header.frame_id, m.child_frame_id = "map", "base_link"
+    m.pose.pose.position.x = 20.0
+    m.pose.pose.orientation = c.yaw_to_quaternion(math.pi / 2)
+    m.twist.twist.linear.x = vx
+    m.twist.twist.angular.z = 0.4
+    return m
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+class Infeasible:
+    def __call__(self, traj, ctx):
+        import torch
+
+        return torch.full((traj.px.shape[0],), math.inf, dtype=traj.px.dtype)
+
+
+def capture(node):
+    """(commands, statuses on controller/diagnostics, statuses on /diagnostics) as published."""
+    cmds, own, agg = [], [], []
+    node.pub_steer.publish = lambda m: cmds.append(("steer", m.position[0]))
+    node.pub_vdes.publish = lambda m: cmds.append(("v", m.twist.linear.x))
+    node.pub_diag.publish = lambda m: own.extend(m.status)
+    node.pub_diag_all.publish = lambda m: agg.extend(m.status)
+    return cmds, own, agg
+
+
+def test_controller_non_finite_odometry_is_error_with_reason_and_counter(make):
+    node = make(SmppiControllerNode, **FAST)
+    assert node.pub_diag_all.topic_name == "/diagnostics"
+    cmds, own, agg = capture(node)
+    node._on_odom(odom(100_000_000))
+    assert own[-1].level == DiagnosticStatus.OK and own[-1].message == "ok"
+    steer, v = cmds[0][1], cmds[1][1]
+    for k, bad in enumerate((math.nan, math.inf), start=2):
+        node._on_odom(odom(k * 100_000_000, vx=bad))
+        st = own[-1]
+        assert st.level == DiagnosticStatus.ERROR and "non-finite odometry" in st.message
+        assert f"({k - 1} so far)" in st.message and values(st)["fallback_non_finite_input"] == str(k - 1)
+        assert cmds[-2][1] == pytest.approx(steer) and all(math.isfinite(x) for _, x in cmds)
+    assert cmds[-1][1] == pytest.approx(max(0.0, v - 2 * 3.0 * 0.1))      # two periods of the ramp
+    assert [(s.level, s.message) for s in agg] == [(s.level, s.message) for s in own]   # the same on /diagnostics
+    node._on_odom(odom(400_000_000))                                       # back: a plan, OK again
+    assert own[-1].level == DiagnosticStatus.OK and values(own[-1])["fallback_non_finite_input"] == "2"
+
+
+def test_controller_infeasible_iteration_is_warn_and_commands_stay_finite(make):
+    node = make(SmppiControllerNode, **FAST)
+    cmds, own, agg = capture(node)
+    node._on_odom(odom(100_000_000))
+    node.core.smppi.costs = Infeasible()
+    node._on_odom(odom(200_000_000))
+    st = agg[-1]
+    assert st.level == DiagnosticStatus.WARN and st.message.startswith("infeasible")
+    assert values(st)["fallback_infeasible"] == "1" and "(1 so far)" in st.message
+    assert all(math.isfinite(x) for _, x in cmds)
+
+
+def test_estimator_non_finite_odometry_is_warn_on_diagnostics(make):
+    node = make(DpmEstimatorNode, wait_for_commands=False)
+    agg = []
+    node.pub_diag_all.publish = lambda m: agg.extend(m.status)
+    node._on_odom(odom(100_000_000))
+    assert agg[-1].level == DiagnosticStatus.OK and values(agg[-1])["estimates"] == "1"
+    node._on_odom(odom(200_000_000, vx=math.nan))
+    assert agg[-1].level == DiagnosticStatus.WARN and "non-finite" in agg[-1].message
+    assert values(agg[-1])["non_finite_odometry"] == "1"
+
+
+def test_controller_process_reports_the_fallback_on_diagnostics(context, tmp_path, node_process):
+    """smppi_controller as a process: odometry in, an ERROR status with the counter on /diagnostics."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+
+    from dpm_ros.interface import DEFAULT_TOPICS
+
+    args = ["-m", "dpm_ros.nodes.smppi_controller", "--ros-args", "-p", "use_sim_time:=false",
+            *(a for k, v in FAST.items() for a in ("-p", f"{k}:={str(v).lower()}"))]
+    proc = node_process(args, tmp_path / "ctrl.err", ready="SMPPI K=16")
+    node = rclpy.create_node("failsafe_probe", context=context)
+    try:
+        got: list[DiagnosticStatus] = []
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got.extend(m.status), QoSProfile(depth=50))
+        pub = node.create_publisher(Odometry, DEFAULT_TOPICS["odom"].absolute, QoSProfile(depth=100))
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() == 0 or node.count_publishers("/diagnostics") == 0) \
+                and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        k = 1
+        while time.monotonic() < deadline and not any(s.level == DiagnosticStatus.ERROR for s in got):
+            pub.publish(odom(k * 100_000_000, vx=8.0 if k % 2 else math.nan))
+            k += 1
+            end = time.monotonic() + 0.3
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+        errors = [s for s in got if s.level == DiagnosticStatus.ERROR]
+        assert errors, (got, proc.text()[-2000:])
+        assert "non-finite odometry" in errors[0].message and values(errors[0])["fallback_non_finite_input"] == "1"
+        assert any(s.level == DiagnosticStatus.OK for s in got)
+    finally:
+        node.destroy_node()
+        assert proc.interrupt(timeout=20) == 0
