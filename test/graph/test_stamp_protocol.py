@@ -113,8 +113,8 @@ class FakeSimulator:
 
 def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
     """SMPPI controller + PI against the test process as simulator.  (1) lockstep for 1 s; (2) a
-    burst of odometry at 10x the rate for 3 s; (3) back at 10 Hz, each state is answered within a
-    period plus one plan, not after the backlog; (4) the stamps go back to 0 (a restarted
+    burst of odometry at 10x the rate for 3 s; (3) back at 10 Hz, the first state is answered within
+    a period plus one plan (the one in flight), not after the backlog; (4) the stamps go back to 0 (a restarted
     simulator): the nodes reset their histories and answer the new timeline."""
     ctrl_params = {"compile": False, "samples": 512, "track": "flat_ground", "publish_track": False}
     with GraphMonitor(topics=("steering_cmd", "pedal_cmd")) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
@@ -141,7 +141,10 @@ def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
             assert lat is not None, f"state {ns * 1e-9:.2f} s not answered within 3 s after the burst\n{ctrl.log()}"
             after.append(lat)
             ns += DT_NS
-        budget = max(normal) + 0.1 + 0.5                     # one period (+ scheduling slack on a shared CPU)
+        # at most the plan still running when the burst ended + its own plan + a period (the old code
+        # answered all 300 queued states first: >= 9 s here)
+        budget = 2 * max(normal) + 0.2
+        print(f"answer latency [s]: lockstep max {max(normal):.3f}, after the burst {', '.join(f'{a:.3f}' for a in after)}")
         assert after[0] <= budget, (after, normal)
         for k in range(10):                                  # (4) time goes back to 0
             lat = fake.step(k * DT_NS, timeout=5.0)
