@@ -11,7 +11,10 @@ stamp), a late one is ignored, one more than ``stamp_window`` ahead of the clock
 jump back in time restarts the integrator and the pairing buffers (a restarted simulator, a bag loop).
 
 When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometry stamps) it brakes
-(throttle 0, brake ``stale_brake``) on each odometry until v_des comes back.
+(throttle 0, brake ``stale_brake``) on each odometry until v_des comes back and has stayed fresh for
+``v_des_timeout`` (:class:`dpm_ros.control.staleness.StaleLatch`: a controller lagging by about the
+timeout does not flap between stale and back); the stale / back lines are at most one per 5 s
+(sim), each with its episode number and the changes not logged since the last one.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.control.pi import PIGains, PISpeedController
+from dpm_ros.control.staleness import STALE, StaleLatch
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
 from dpm_ros.stamps import StampBuffer, Verdict
@@ -125,6 +129,9 @@ class PIControllerNode(Node):
         p = self.params
         self.rate_hz = p["rate_hz"]
         self.timeout_ns = c.sec_to_ns(p["v_des_timeout"])
+        if getattr(self, "latch", None) is None:
+            self.latch = StaleLatch(self.timeout_ns)
+        self.latch.timeout_ns = self.latch.hold_ns = self.timeout_ns    # a new v_des_timeout applies at once
         self.stale_brake = p["stale_brake"]
 
     def _on_change(self, names: set[str]) -> None:
@@ -163,6 +170,18 @@ class PIControllerNode(Node):
         self._prev_ns = ns
         self._answer(ns, throttle, brake)
 
+    def _update_stale(self, now_ns: int, ref_ns: int) -> None:
+        """The latch's state for odometry ``now_ns`` and v_des ``ref_ns``; transitions logged, throttled and counted."""
+        transition = self.latch.update(now_ns, ref_ns)
+        self.stale = self.latch.stale
+        counts = self.latch.report(transition, now_ns)
+        if counts is None:
+            return
+        if transition == STALE:
+            self.get_logger().warning(f"v_des stale for {(now_ns - ref_ns) * 1e-9:.2f} s: braking to a stop ({counts})")
+        else:
+            self.get_logger().info(f"v_des back: resuming speed control ({counts})")
+
     # ---- callbacks ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         state = self.io.odom_state(msg)
@@ -181,11 +200,8 @@ class PIControllerNode(Node):
             self._first_odom_ns = ns
         self._latest_odom_ns = max(ns, self._latest_odom_ns or ns)
         ref = self._latest_vdes_ns if self._latest_vdes_ns is not None else self._first_odom_ns
-        age = ns - ref
-        if age > self.timeout_ns:
-            if not self.stale:
-                self.stale = True
-                self.get_logger().warning(f"v_des stale for {age * 1e-9:.2f} s: braking to a stop")
+        self._update_stale(ns, ref)
+        if self.stale:
             self.controller.reset()
             self._prev_ns = None
             self._answer(ns, 0.0, self.stale_brake)
@@ -207,9 +223,8 @@ class PIControllerNode(Node):
             return
         if verdict.admitted:
             self._latest_vdes_ns, self._latest_vdes = ns, v_des
-        if self.stale and (self._latest_odom_ns is None or self._latest_odom_ns - ns <= self.timeout_ns):
-            self.stale = False
-            self.get_logger().info("v_des back: resuming speed control")
+        if self.stale and self._latest_odom_ns is not None and self._latest_vdes_ns is not None:
+            self._update_stale(self._latest_odom_ns, self._latest_vdes_ns)
         if self.trigger != "v_des":
             return
         if self._last is not None and ns <= self._last[0]:     # answered already (a resend) or older

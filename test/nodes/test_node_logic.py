@@ -111,11 +111,16 @@ def test_pi_brakes_when_v_des_is_stale_and_resumes(pi, caplog):
     assert node.stale
     assert pedals(node.pub)[1:] == [(6, 0.0, 0.4), (7, 0.0, 0.4)]
     node._on_v_des(v_des(8, 5.0))
+    assert node.stale              # fresh again, but back only once fresh for v_des_timeout (no flapping)
+    for k in range(8, 12):
+        node._on_odom(odom(k, 4.0))
+        node._on_v_des(v_des(k + 1, 5.0))
+    assert node.stale and pedals(node.pub)[-1] == (11, 0.0, 0.4)
+    node._on_odom(odom(12, 4.0))   # fresh since odometry 7: 0.5 s
     assert not node.stale
-    node._on_odom(odom(8, 4.0))
     last = pedals(node.pub)[-1]
     ref = PISpeedController(node.controller.gains)
-    assert last == (8, *ref.update(5.0, 4.0, 0.1))  # integrator restarted, first-step dt
+    assert last == (12, *ref.update(5.0, 4.0, 0.1))  # integrator restarted, first-step dt
 
 
 def test_pi_stale_from_start_without_any_v_des(pi):
