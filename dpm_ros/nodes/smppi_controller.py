@@ -353,7 +353,13 @@ class SmppiControllerNode(Node):
         out, used = self._plan(ns, state, delta_c_alpha)
         self._publish(ns, out.steer, out.v_des)
         self.cycle_s = time.perf_counter() - t0
-        self._publish_plan(ns, out, used)
+        self._publish_plan(ns, out, used, self._stamp_counters())
+
+    def _stamp_counters(self) -> tuple:
+        """The stamp protocol's counts for controller/diagnostics (msg_docs/stamps.md)."""
+        gate = self.odom_in.gate
+        return (("refused_stamps", gate.refused), ("time_jumps", gate.jumps),
+                ("skipped_odometry", self.skipped_odometry))
 
     def _publish_plan(self, ns: int, out, delta_c_alpha: float | None, extra: tuple = ()) -> None:
         stamp = c.ns_to_stamp(ns)
@@ -420,7 +426,7 @@ class SmppiControllerNode(Node):
         st = self.loop.stats
         return (("ticks", st.ticks), ("overruns", st.overruns), ("deadline_misses", st.deadline_misses),
                 ("late_plans", st.late),
-                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale))
+                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale), *self._stamp_counters())
 
     def _publish_job(self, ns: int, steer: float, v_des: float, kind: str, out) -> None:
         self._publish(ns, steer, v_des)

@@ -163,7 +163,7 @@ def test_controller_refuses_future_odometry_and_restarts_on_a_jump_back(nodes):
     from dpm_ros.nodes.smppi_controller import SmppiControllerNode
 
     node = nodes(SmppiControllerNode, **FAST)
-    node.pub_steer, node.pub_vdes = Recorder(), Recorder()
+    node.pub_steer, node.pub_vdes, node.pub_diag = Recorder(), Recorder(), Recorder()
     for k in range(12):
         node._on_odom(odom(k * DT, vx=5.0, x=0.5 * k))
     node._on_odom(odom(11 * DT + FAR, vx=5.0))
@@ -172,6 +172,8 @@ def test_controller_refuses_future_odometry_and_restarts_on_a_jump_back(nodes):
     node._on_odom(odom(DT, vx=5.0, x=0.5))
     assert node.pub_steer.stamps()[12:] == [0, DT]
     assert all(math.isfinite(c.steering_from_msg(m)) for m in node.pub_steer.msgs)
+    counts = {kv.key: kv.value for kv in node.pub_diag.msgs[-1].status[0].values}
+    assert (counts["refused_stamps"], counts["time_jumps"], counts["skipped_odometry"]) == ("1", "1", "0")
 
 
 def test_controller_timer_trigger_refuses_future_and_follows_a_jump_back(nodes):
