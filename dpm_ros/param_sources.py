@@ -26,6 +26,7 @@ class RosParamArgs:
 
     files: list[str] = field(default_factory=list)
     cli_names: set[str] = field(default_factory=set)
+    rules: list[tuple[str, str]] = field(default_factory=list)      # (flag, rule) of every -p and -r
 
 
 def ros_param_args(argv: Sequence[str]) -> RosParamArgs:
@@ -49,11 +50,51 @@ def ros_param_args(argv: Sequence[str]) -> RosParamArgs:
         elif a in ("-p", "--param") and nxt is not None:
             rule = nxt.split(":=", 1)[0]
             out.cli_names.add(rule.rsplit(":", 1)[-1])     # 'node:name:=v' names the node first
+            out.rules.append(("-p", nxt))
+            i += 1
+        elif a in ("-r", "--remap") and nxt is not None:
+            out.rules.append(("-r", nxt))
             i += 1
         elif a in _VALUE_FLAGS:
             i += 1
         i += 1
     return out
+
+
+def rule_error(flag: str, rule: str) -> str | None:
+    """Why rcl would refuse a ``-p name:=value`` / ``-r from:=to`` rule (None: it looks fine).
+
+    Checked before ``rclpy.init`` so the reason is one line of ours, not rcl's two.
+    """
+    import yaml
+
+    name, sep, value = rule.partition(":=")
+    what = "parameter" if flag == "-p" else "remap"
+    if not sep or not name.strip(":"):
+        return f"{what} rule {rule!r}: expected {'name:=value' if flag == '-p' else 'from:=to'}"
+    if not value:
+        return (f"{what} rule {rule!r}: no value" + (f" (an empty string is {name}:=\"''\")" if flag == "-p" else ""))
+    if flag == "-p":
+        try:
+            yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+            return f"parameter rule {rule!r}: the value is not valid YAML ({problem})"
+    return None
+
+
+def ros_args_error(argv: Sequence[str]) -> str | None:
+    """The first reason rcl could not use the ROS arguments in ``argv``: a params file or a rule."""
+    args = ros_param_args(argv)
+    for path in args.files:
+        reason = params_file_error(path)
+        if reason:
+            return reason
+    for flag, rule in args.rules:
+        reason = rule_error(flag, rule)
+        if reason:
+            return reason
+    return None
 
 
 def _load(path: str) -> Any:

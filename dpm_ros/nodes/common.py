@@ -986,13 +986,12 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
         print(usage.strip() or f"usage: {argv[0] if argv else 'node'} [--ros-args ...]")
         return 0
     name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
-    from dpm_ros.param_sources import params_file_error, ros_param_args
+    from dpm_ros.param_sources import ros_args_error
 
-    for path in ros_param_args(argv).files:
-        reason = params_file_error(path)
-        if reason:
-            get_logger(name).error(f"cannot start: {reason}")
-            return 2
+    reason = ros_args_error(argv)          # a missing params file, a bad -p rule: one line, not rcl's traceback
+    if reason:
+        get_logger(name).error(f"cannot start: {reason}")
+        return 2
     _ARGV = argv
     stop = _StopRequest(hard_stop_s)
     stop.install()

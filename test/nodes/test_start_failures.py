@@ -98,12 +98,18 @@ def test_unparseable_params_file(tmp_path):
     one_error_line(start("pi_controller", "--params-file", str(f)), "not valid YAML at line")
 
 
+@pytest.mark.parametrize(("rule", "reason"), [("kp:=", "no value"), ("kp:=[1,", "not valid YAML")])
+def test_bad_parameter_rule(rule, reason):
+    one_error_line(start("pi_controller", "-p", rule), reason)
+
+
 def test_shared_wildcard_section_only_warns(tmp_path, node_process):
     """`/**:` may carry other nodes' parameters (here the simulator's ``mode``): the node starts."""
     f = tmp_path / "shared.yaml"
     f.write_text("/**:\n  ros__parameters:\n    use_sim_time: false\n    mode: lockstep\n"
                  "profile_driver:\n  ros__parameters:\n    profile: demo\n")
-    p = node_process(["-m", "dpm_ros.nodes.profile_driver", "--ros-args", "--params-file", str(f)],
+    p = node_process(["-m", "dpm_ros.nodes.profile_driver", "--ros-args", "--params-file", str(f),
+                      "-p", "start_type_description_service:=true"],             # rclpy's own: accepted
                      tmp_path / "err.txt", ready="profile 'demo'", timeout=60.0)
     assert "ignoring mode from a shared (wildcard) params-file section" in p.text()
     assert p.interrupt(timeout=20.0) == 0
