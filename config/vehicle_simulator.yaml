@@ -14,8 +14,12 @@ vehicle_simulator:
     start_yaw: .nan
     start_v: 0.0              # start speed [m/s]
     vehicle_config: ""        # vehicle YAML; "" = config/vehicle.yaml
-    command_timeout: 0.5      # [s sim] older pedal commands -> failsafe braking
-    failsafe_brake: 0.5       # brake pedal of the failsafe
+    command_timeout: 0.5      # [s sim] older commands -> the car's failsafe (msg_docs/failsafe.md)
+    failsafe_decel: 3.0       # [m/s²] stale pedals: deceleration target (μ unknown: conservative), brake on measured decel
+    failsafe_jerk: 6.0        # [m/s³] ramp-in of that deceleration
+    failsafe_yaw_gain: 0.3    # [rad/(rad/s)] stale steering: countersteer per yaw rate beyond the path curvature held
+    failsafe_steer_rate: 0.5  # [rad/s] stale steering: most change of the angle
+    failsafe_hold_brake: 0.5  # brake pedal before the first command and once stopped (< 0.3 m/s)
     lockstep_timeout: 1.0     # [s wall] lockstep: step with the held command after this long
     lockstep_resend: 0.1      # [s wall] lockstep: republish the current odometry this often while waiting
     lockstep_inputs: [steering, pedals]

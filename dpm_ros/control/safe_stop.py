@@ -178,6 +178,11 @@ class CarFailsafe:
     def active(self) -> bool:
         return self.stop.active
 
+    def reset(self) -> None:
+        """Forget the stop in progress (a new car state: the simulator's reset)."""
+        self.stop.stop()
+        self.brake.reset()
+
     def command(self, held: tuple[float, float, float], steering_stale: bool, pedals_stale: bool,
                 vx: float, vy: float, r: float, ax: float, steer_applied: float,
                 dt: float) -> tuple[float, float, float]:
@@ -197,3 +202,11 @@ class CarFailsafe:
         if speed < self.hold_speed:
             return steer, 0.0, self.hold_brake
         return steer, 0.0, self.brake(cmd.decel, ax, dt)
+
+
+def pi_stop_pedals(stop: SafeStop, pi, vx: float, vy: float, r: float, dt: float) -> tuple[float, float]:
+    """One period of the stop through a PI speed loop (``pi.update(v_des, v, dt)``): the PI tracks
+    the stop's speed target; a stop never opens the throttle (it coasts instead)."""
+    v_target = stop.update(vx, vy, r, dt).v_target
+    _, brake = pi.update(v_target, vx, dt)
+    return 0.0, brake

@@ -10,8 +10,10 @@ repeated stamp is answered again with the cached command (the integrator never r
 stamp), a late one is ignored, one more than ``stamp_window`` ahead of the clock is refused, and a
 jump back in time restarts the integrator and the pairing buffers (a restarted simulator, a bag loop).
 
-When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometry stamps) it brakes
-(throttle 0, brake ``stale_brake``) on each odometry until v_des comes back and has stayed fresh for
+When no v_des arrives within ``v_des_timeout`` (sim seconds, measured on odometry stamps) it stops the
+car safely on each odometry — v_des falls from the measured speed at ``stale_decel`` m/s²,
+jerk-limited and inside the friction circle of the corner (:class:`dpm_ros.control.safe_stop.SafeStop`,
+msg_docs/failsafe.md), tracked by this PI — until v_des comes back and has stayed fresh for
 ``v_des_timeout`` (:class:`dpm_ros.control.staleness.StaleLatch`: a controller lagging by about the
 timeout does not flap between stale and back); the stale / back lines are at most one per 5 s
 (sim), each with its episode number and the changes not logged since the last one.
@@ -28,6 +30,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.control.pi import PIGains, PISpeedController
+from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig, pi_stop_pedals
 from dpm_ros.control.staleness import STALE, StaleLatch
 from dpm_ros.nodes import common as c
 from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
@@ -41,7 +44,7 @@ usage: pi_controller [--ros-args --params-file config/pi_controller.yaml -p name
 
 PI speed loop: vehicle/v_des + vehicle/odom -> vehicle/pedal_cmd (throttle, brake).
 Parameters: the PIGains fields (kp, ki, kff, integral_limit, brake_ratio, throttle_max, brake_max,
-hold_speed, hold_vdes, hold_brake), rate_hz, v_des_timeout, stale_brake, trigger (v_des|odom).
+hold_speed, hold_vdes, hold_brake), rate_hz, v_des_timeout, stale_decel, stale_jerk, trigger (v_des|odom).
 """
 
 _GAIN_DOC = {
@@ -70,7 +73,10 @@ SPECS = (
               lo_open=True, unit="Hz"),
     ParamSpec("v_des_timeout", 0.5, "brake when no v_des arrived for this long (odometry stamps)", lo=0.0,
               hi=3600.0, lo_open=True, unit="s (sim)"),
-    ParamSpec("stale_brake", 0.5, "brake pedal used while v_des is stale", lo=0.0, hi=1.0),
+    ParamSpec("stale_decel", 3.0, "v_des stale: the speed falls this fast (μ unknown: conservative)", lo=0.0,
+              hi=15.0, lo_open=True, unit="m/s²"),
+    ParamSpec("stale_jerk", 6.0, "v_des stale: ramp-in of the deceleration", lo=0.0, hi=1000.0, lo_open=True,
+              unit="m/s³"),
     ParamSpec("trigger", "v_des", "v_des: compute per v_des paired with the same-stamp odometry; "
               "odom: compute per odometry with the latest fresh v_des", choices=("v_des", "odom"),
               dynamic=False),
@@ -132,7 +138,10 @@ class PIControllerNode(Node):
         if getattr(self, "latch", None) is None:
             self.latch = StaleLatch(self.timeout_ns)
         self.latch.timeout_ns = self.latch.hold_ns = self.timeout_ns    # a new v_des_timeout applies at once
-        self.stale_brake = p["stale_brake"]
+        cfg = SafeStopConfig(decel=p["stale_decel"], jerk=p["stale_jerk"])
+        if getattr(self, "safe_stop", None) is None:
+            self.safe_stop = SafeStop(cfg)
+        self.safe_stop.config = cfg                  # a stop in progress goes on with the new values
 
     def _on_change(self, names: set[str]) -> None:
         self._refresh()
@@ -163,7 +172,21 @@ class PIControllerNode(Node):
         self._latest_vdes = 0.0
         self.vdes_in.gate.reset()
 
+    def _stale_pedals(self, ns: int, state: OdomState) -> tuple[float, float]:
+        """The safe stop through the PI: the speed target of :class:`SafeStop` from the measured state."""
+        if not self.safe_stop.active:
+            self.safe_stop.start(state.vx, state.vy, state.r, 0.0)
+            self.controller.reset()
+            self._prev_ns = None
+        dt = 1.0 / self.rate_hz if self._prev_ns is None else (ns - self._prev_ns) * 1e-9
+        self._prev_ns = ns
+        return pi_stop_pedals(self.safe_stop, self.controller, state.vx, state.vy, state.r, dt)
+
     def _compute(self, ns: int, v_des: float) -> None:
+        if self.safe_stop.active:                    # v_des is back: speed control from a clean integrator
+            self.safe_stop.stop()
+            self.controller.reset()
+            self._prev_ns = None
         state = self._odom[ns]
         dt = 1.0 / self.rate_hz if self._prev_ns is None else (ns - self._prev_ns) * 1e-9
         throttle, brake = self.controller.update(v_des, state.vx, dt)
@@ -202,9 +225,7 @@ class PIControllerNode(Node):
         ref = self._latest_vdes_ns if self._latest_vdes_ns is not None else self._first_odom_ns
         self._update_stale(ns, ref)
         if self.stale:
-            self.controller.reset()
-            self._prev_ns = None
-            self._answer(ns, 0.0, self.stale_brake)
+            self._answer(ns, *self._stale_pedals(ns, state))
             return
         if self.trigger == "v_des":
             if ns in self._pending_vdes:

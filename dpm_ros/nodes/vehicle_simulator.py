@@ -12,8 +12,11 @@ Modes (``mode`` parameter):
   ``lockstep_timeout`` wall seconds it steps with the held command (never at t_0: the first step
   waits for the first commands).  See ``msg_docs/lockstep.md``.
 
-In both modes a command older than ``command_timeout`` sim seconds is replaced by failsafe braking
-(throttle 0, brake ``failsafe_brake``; steering is held).  The node never uses sim time itself.
+In both modes a command older than ``command_timeout`` sim seconds is replaced by the car's own
+failsafe (:class:`dpm_ros.control.safe_stop.CarFailsafe`, msg_docs/failsafe.md): stale pedals
+brake at ``failsafe_decel`` m/s² (jerk-limited, brake pedal from feedback on the measured
+deceleration, ``failsafe_hold_brake`` at standstill); stale steering holds the path curvature of
+the moment the commands stopped and damps yaw rate beyond it.  The node never uses sim time itself.
 Command stamps follow :mod:`dpm_ros.stamps` against the simulator's own time: a command stamped
 after the current state is refused (it answers nothing published and would otherwise be held,
 making every later command look old); one older than the held command is ignored.
@@ -54,7 +57,8 @@ usage: vehicle_simulator [--ros-args --params-file config/vehicle_simulator.yaml
 Simulates the vehicle and publishes /clock, vehicle/odom, vehicle/actuators and ground_truth/*;
 subscribes vehicle/steering_cmd and vehicle/pedal_cmd; service ~/reset (std_srvs/Trigger).
 Parameters: mode (realtime|lockstep), rate_hz, speed_factor, substep, track, mu, corner_mu,
-start_x/start_y/start_yaw/start_v, vehicle_config, command_timeout, failsafe_brake,
+start_x/start_y/start_yaw/start_v, vehicle_config, command_timeout, failsafe_decel, failsafe_jerk,
+failsafe_yaw_gain, failsafe_steer_rate, failsafe_hold_brake,
 lockstep_timeout, lockstep_resend, lockstep_inputs, publish_ground_truth, publish_clock,
 max_duration.  See msg_docs/ for the topic contract.
 """
@@ -78,9 +82,18 @@ SPECS = (
     ParamSpec("start_yaw", math.nan, "start heading; NaN = track start", allow_nan=True, unit="rad"),
     ParamSpec("start_v", 0.0, "start longitudinal speed", lo=0.0, hi=100.0, unit="m/s"),
     ParamSpec("vehicle_config", "", "vehicle parameter YAML; '' = config/vehicle.yaml", dynamic=False),
-    ParamSpec("command_timeout", 0.5, "a pedal command older than this is replaced by failsafe braking",
+    ParamSpec("command_timeout", 0.5, "a command older than this is replaced by the failsafe",
               lo=0.0, hi=3600.0, lo_open=True, unit="s (sim)"),
-    ParamSpec("failsafe_brake", 0.5, "brake pedal applied when pedal commands time out", lo=0.0, hi=1.0),
+    ParamSpec("failsafe_decel", 3.0, "failsafe: deceleration target when pedal commands time out (μ unknown: "
+              "conservative)", lo=0.0, hi=15.0, lo_open=True, unit="m/s²"),
+    ParamSpec("failsafe_jerk", 6.0, "failsafe: ramp-in of the deceleration", lo=0.0, hi=1000.0, lo_open=True,
+              unit="m/s³"),
+    ParamSpec("failsafe_yaw_gain", 0.3, "failsafe steering: countersteer per rad/s of yaw rate beyond the path "
+              "curvature held", lo=0.0, hi=10.0, unit="rad/(rad/s)"),
+    ParamSpec("failsafe_steer_rate", 0.5, "failsafe steering: most change of the angle", lo=0.0, hi=10.0,
+              lo_open=True, unit="rad/s"),
+    ParamSpec("failsafe_hold_brake", 0.5, "brake pedal before the first command and once the failsafe stopped "
+              "the car (< 0.3 m/s)", lo=0.0, hi=1.0),
     ParamSpec("lockstep_timeout", 1.0, "lockstep: wall time to wait for the current step's commands "
               "before stepping with the held command", lo=0.0, hi=3600.0, lo_open=True, unit="s (wall)"),
     ParamSpec("lockstep_resend", 0.1, "lockstep: republish the current odometry this often while waiting",
@@ -171,7 +184,7 @@ class VehicleSimulatorNode(Node):
         now = self.now_ns
         self.steer = 0.0
         self.throttle = 0.0
-        self.brake = p["failsafe_brake"]
+        self.brake = p["failsafe_hold_brake"]
         self.cmd_stamp = {"steering": -1, "pedals": -1}
         self.cmd_rx = {"steering": now, "pedals": now}
         self.have_cmd = {"steering": False, "pedals": False}
@@ -217,7 +230,17 @@ class VehicleSimulatorNode(Node):
         p = self.params
         self.speed_factor = p["speed_factor"]
         self.command_timeout_ns = c.sec_to_ns(p["command_timeout"])
-        self.failsafe_brake = p["failsafe_brake"]
+        from dpm_ros.control.safe_stop import CarFailsafe, SafeStopConfig, pedal_per_decel
+
+        cfg = SafeStopConfig(decel=p["failsafe_decel"], jerk=p["failsafe_jerk"], yaw_gain=p["failsafe_yaw_gain"],
+                             steer_rate=p["failsafe_steer_rate"],
+                             max_steer=self.max_steer if math.isfinite(self.max_steer) else 1.0)
+        if getattr(self, "failsafe", None) is None:
+            vp = self.vehicle_params
+            self.failsafe = CarFailsafe(cfg, pedal_per_decel(vp["chassis.mass"], vp["wheels.radius"],
+                                                             vp["brakes.max_torque"]))
+        self.failsafe.stop.config = cfg              # a stop in progress goes on with the new values
+        self.failsafe.hold_brake = p["failsafe_hold_brake"]
         self.lockstep_timeout = p["lockstep_timeout"]
         self.lockstep_resend = p["lockstep_resend"]
         self.lockstep_inputs = tuple(dict.fromkeys(p["lockstep_inputs"]))
@@ -306,24 +329,23 @@ class VehicleSimulatorNode(Node):
         self._lockstep_try()
 
     def _applied_command(self) -> tuple[float, float, float]:
-        """(steer, throttle, brake) for the next step, after the command timeout."""
+        """(steer, throttle, brake) for the next step: the held commands, the failsafe for stale ones."""
         now = self.now_ns
-        throttle, brake = self.throttle, self.brake
         for which in ("steering", "pedals"):
             age = now - self.cmd_rx[which]
-            if age > self.command_timeout_ns:
-                if not self.stale[which]:
-                    self.stale[which] = True
-                    what = "no" if not self.have_cmd[which] else "stale"
-                    label = "pedal" if which == "pedals" else which
-                    action = ("failsafe braking (throttle 0, brake "
-                              f"{self.failsafe_brake:g})" if which == "pedals" else "holding the last angle")
-                    self.get_logger().warning(
-                        f"{what} {label} commands for {age * 1e-9:.2f} s (sim, command_timeout "
-                        f"{self.command_timeout_ns * 1e-9:g} s): {action}")
-                if which == "pedals":
-                    throttle, brake = 0.0, self.failsafe_brake
-        return self.steer, throttle, brake
+            if age > self.command_timeout_ns and not self.stale[which]:
+                self.stale[which] = True
+                what = "no" if not self.have_cmd[which] else "stale"
+                label = "pedal" if which == "pedals" else which
+                cfg = self.failsafe.stop.config
+                action = (f"failsafe stop at {cfg.decel:g} m/s² (throttle 0, brake on measured deceleration)"
+                          if which == "pedals" else "failsafe steering (path curvature held, yaw rate damped)")
+                self.get_logger().warning(
+                    f"{what} {label} commands for {age * 1e-9:.2f} s (sim, command_timeout "
+                    f"{self.command_timeout_ns * 1e-9:g} s): {action}")
+        o = self.sim.observation
+        return self.failsafe.command((self.steer, self.throttle, self.brake), self.stale["steering"],
+                                     self.stale["pedals"], o.vx, o.vy, o.r, o.ax, o.steer, 1.0 / self.rate_hz)
 
     # ---- stepping -----------------------------------------------------------------------------
     def _odometry(self, obs: Any, ns: int) -> c.Odometry:
@@ -439,6 +461,7 @@ class VehicleSimulatorNode(Node):
             self.get_logger().warning(response.message)
             return response
         self.track = track
+        self.failsafe.reset()
         self._offset_ns = next_ns - c.sec_to_ns(self.sim.time)
         self._publish()
         self._wait_since = time.monotonic()

@@ -19,6 +19,7 @@ from dpm_ros.control.safe_stop import (
     SafeStop,
     SafeStopConfig,
     pedal_per_decel,
+    pi_stop_pedals,
 )
 from dpm_ros.driving.path_following import PurePursuit
 from dpm_ros.track import load_track
@@ -160,8 +161,7 @@ def stop_in_corner(params, mu: float, policy: str, seconds: float = 12.0):
         elif policy == "car":
             cmd = car.command(held, True, True, obs.vx, obs.vy, obs.r, obs.ax, obs.steer, DT)
         else:
-            v_target = ramp.update(obs.vx, obs.vy, obs.r, DT).v_target
-            pedals = pi.update(v_target, obs.vx, DT)
+            pedals = pi_stop_pedals(ramp, pi, obs.vx, obs.vy, obs.r, DT)
             cmd = car.command((held[0], *pedals), True, False, obs.vx, obs.vy, obs.r, obs.ax, obs.steer, DT)
         obs = sim.step(*cmd)
         rows.append(obs)

@@ -141,16 +141,17 @@ def test_killed_pi_makes_simulator_brake_after_command_timeout(tmp_path):
     """Realtime (4x): SIGKILL the PI; the sim holds its last pedals ≤ command_timeout, then brakes.
 
     t_last = stamp of the PI's last pedal command (the sim got it at most one step later).  Checks:
-    from t_last + 0.1 s + command_timeout + 1 s (actuator lags) on, applied throttle ≤ 0.01 and
-    applied brake ≥ 0.9·failsafe_brake; the car comes to a stop; the sim warns once.
+    from t_last + 0.1 s + command_timeout + 1 s (actuator lags) on, applied throttle ≤ 0.01 and the
+    brake on while moving; the car decelerates at failsafe_decel (±30 %, measured on odometry) and
+    comes to a stop; the sim warns once.
     """
-    timeout, brake = 0.5, 0.5
+    timeout, decel = 0.5, 3.0
     profile = write_profile(tmp_path, "cruise", [[0.0, 0.0, 10.0], [60.0, 0.0, 10.0]])
     topics = ("odom", "actuators", "pedal_cmd")
     with GraphMonitor(topics=topics) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
         sim = graph.start("vehicle_simulator", params_files=[config("vehicle_simulator.yaml")],
                           params={"mode": "realtime", "speed_factor": 4.0, "track": "flat_ground",
-                                  "command_timeout": timeout, "failsafe_brake": brake})
+                                  "command_timeout": timeout, "failsafe_decel": decel})
         pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
         graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
                     params={"profile": str(profile)})
@@ -170,7 +171,11 @@ def test_killed_pi_makes_simulator_brake_after_command_timeout(tmp_path):
         assert rcs["vehicle_simulator"] == 0 and rcs["profile_driver"] == 0, (rcs, graph.logs())
         assert sim.log().count("stale pedal commands") == 1, sim.log()
         late = [a for a in mon.actuators if a.t_ns >= after]
-        assert len(late) >= 5 and all(a.throttle <= 0.01 and a.brake >= 0.9 * brake for a in late), late[:5]
+        assert len(late) >= 5 and all(a.throttle <= 0.01 for a in late), late[:5]
+        braking = [o for o in mon.odom if o.t_ns >= after and o.vx > 1.0]
+        assert len(braking) >= 5, braking
+        measured = (braking[0].vx - braking[-1].vx) / ((braking[-1].t_ns - braking[0].t_ns) * 1e-9)
+        assert 0.7 * decel <= measured <= 1.3 * decel, measured
         assert min(r.vx for r in mon.odom if r.t_ns > t_last) < min(0.3, v_kill - 5.0)
         assert_clean_logs(graph)
 

@@ -132,3 +132,37 @@ def test_controller_process_reports_the_fallback_on_diagnostics(context, tmp_pat
     finally:
         node.destroy_node()
         assert proc.interrupt(timeout=20) == 0
+
+
+def test_simulator_node_failsafe_stops_mid_corner_stable_and_in_lane(make):
+    """vehicle_simulator (in-process, stepped by hand): pure pursuit + PI at the circle's limit speed at
+    μ 0.4 over the node's command callbacks, then the commands stop: its failsafe block steers and
+    brakes (msg_docs/failsafe.md) — |β| < 10° while moving, inside the lane, stopped, both stale lines."""
+    from dpm_ros.control import PISpeedController
+    from dpm_ros.driving.path_following import PurePursuit
+    from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode
+
+    v = math.sqrt(0.4 * 9.81 * 20.0)
+    node = make(VehicleSimulatorNode, track="circle", mu=0.4, start_v=v, publish_ground_truth=False)
+    warnings = []
+    log = node.get_logger()
+    log.warning = lambda msg, **kw: warnings.append(msg)
+    pp, pi = PurePursuit(node.track, node.vehicle_params.wheelbase), PISpeedController()
+    for _ in range(80):
+        o = node.sim.observation
+        ns = node.now_ns
+        node._on_steering(c.steering_cmd_msg(ns, max(-0.5, min(0.5, pp(o.x, o.y, o.yaw, o.vx).steer))))
+        node._on_pedals(c.pedal_cmd_msg(ns, *pi.update(v, o.vx, 0.1)))
+        node._step()
+    assert node.sim.observation.vx > 0.97 * v and not node.failsafe.active
+    moving, off = [], []
+    for _ in range(150):                                  # 15 s without commands
+        node._step()
+        o = node.sim.observation
+        if o.speed > 0.1:
+            moving.append(abs(o.beta))
+        off.append(abs(float(node.track.distance_to_centerline(o.x, o.y))))
+    assert node.failsafe.active and max(moving) < math.radians(10.0) and max(off) < 8.0
+    assert node.sim.observation.speed < 0.1 and node.sim.observation.brake > 0.4   # held at standstill
+    assert sum("stale pedal commands" in w and "failsafe stop at 3 m/s²" in w for w in warnings) == 1
+    assert sum("stale steering commands" in w and "failsafe steering" in w for w in warnings) == 1

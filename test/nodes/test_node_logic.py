@@ -100,7 +100,11 @@ def test_pi_never_integrates_a_stamp_twice(pi):
 
 
 def test_pi_brakes_when_v_des_is_stale_and_resumes(pi, caplog):
-    node = pi(v_des_timeout=0.5, stale_brake=0.4)
+    """Stale v_des: the safe stop through the PI (speed target falling at stale_decel, no throttle)."""
+    from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig, pi_stop_pedals
+
+    node = pi(v_des_timeout=0.5, stale_decel=2.0, stale_jerk=4.0)
+    ref_stop, ref_pi = SafeStop(SafeStopConfig(decel=2.0, jerk=4.0)), PISpeedController(node.controller.gains)
     node._on_odom(odom(0, 5.0))
     node._on_v_des(v_des(0, 5.0))
     for k in range(1, 6):  # 0.1 .. 0.5 s: within the timeout, waiting for v_des
@@ -109,13 +113,17 @@ def test_pi_brakes_when_v_des_is_stale_and_resumes(pi, caplog):
     node._on_odom(odom(6, 5.0))  # 0.6 s after the last v_des
     node._on_odom(odom(7, 4.5))
     assert node.stale
-    assert pedals(node.pub)[1:] == [(6, 0.0, 0.4), (7, 0.0, 0.4)]
+    ref_stop.start(5.0, 0.0, 0.0, 0.0)
+    want = [(6, *pi_stop_pedals(ref_stop, ref_pi, 5.0, 0.0, 0.0, 0.1)),
+            (7, *pi_stop_pedals(ref_stop, ref_pi, 4.5, 0.0, 0.0, 0.1))]
+    assert pedals(node.pub)[1:] == want
     node._on_v_des(v_des(8, 5.0))
     assert node.stale              # fresh again, but back only once fresh for v_des_timeout (no flapping)
     for k in range(8, 12):
         node._on_odom(odom(k, 4.0))
         node._on_v_des(v_des(k + 1, 5.0))
-    assert node.stale and pedals(node.pub)[-1] == (11, 0.0, 0.4)
+        want.append((k, *pi_stop_pedals(ref_stop, ref_pi, 4.0, 0.0, 0.0, 0.1)))
+    assert node.stale and pedals(node.pub)[1:] == want and all(t == 0.0 for _, t, _ in want)
     node._on_odom(odom(12, 4.0))   # fresh since odometry 7: 0.5 s
     assert not node.stale
     last = pedals(node.pub)[-1]
@@ -124,7 +132,8 @@ def test_pi_brakes_when_v_des_is_stale_and_resumes(pi, caplog):
 
 
 def test_pi_stale_from_start_without_any_v_des(pi):
-    node = pi(v_des_timeout=0.25, stale_brake=0.6)
+    """At standstill the stop's speed target is 0: the PI's own hold brake holds the car."""
+    node = pi(v_des_timeout=0.25, hold_brake=0.6)
     for k in range(4):
         node._on_odom(odom(k, 0.0))
     assert pedals(node.pub) == [(3, 0.0, 0.6)]

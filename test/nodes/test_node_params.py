@@ -46,8 +46,9 @@ def test_pi_refuses_bad_gains_with_reason(make):
     assert "expected a number" in refused(node, "ki", "big")
     assert "must exceed one control period" in refused(node, "v_des_timeout", 0.05)
     assert "read-only" in refused(node, "trigger", "odom").lower()
-    reason = refused(node, "stale_brake", 2)  # an integer is the double 2.0: the same range check answers
-    assert "stale_brake" in reason and "Max: 1.0" in reason
+    reason = refused(node, "hold_brake", 2)  # an integer is the double 2.0: the same range check answers
+    assert "hold_brake" in reason and "Max: 1.0" in reason
+    assert "stale_decel" in refused(node, "stale_decel", 0.0)      # a stop must decelerate
     assert node.controller.gains == PIGains()
 
 
