@@ -50,6 +50,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="only these groups (comma-separated: files, nodes, stamps, supervisor, controller)")
     f.add_argument("--only", default="", help="only cases whose name contains this text")
     f.set_defaults(func=run_faults)
+    from dpm_ros.cli.bench_startup import add_parser as add_startup_parser
+
+    add_startup_parser(bsub)
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
 

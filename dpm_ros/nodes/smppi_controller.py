@@ -152,7 +152,11 @@ class SmppiControllerNode(Node):
 
             # steady clock: with use_sim_time there is no /clock until the simulator runs
             self._ready_timer = self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-            self.get_logger().info("compiling the model step (torch.compile) ...")
+            from dpm_ros.compile_cache import describe
+
+            self._compile_started = time.monotonic()
+            self._compile_note = 0.0             # elapsed s of the last progress line
+            self.get_logger().info(describe(self.core.compile_cache()))
         else:
             # one plan before joining: torch's first calls are slow and hold the GIL (seen: 0.7 s with no
             # tick served); warm_up restores the initial state and seed, so results do not change
@@ -165,12 +169,18 @@ class SmppiControllerNode(Node):
         self._ready.set()
 
     def _check_ready(self) -> None:
+        elapsed = time.monotonic() - self._compile_started
         if self._ready.is_set():
             self._ready_timer.cancel()
             self.destroy_timer(self._ready_timer)
             if not self.compiled:
                 self.get_logger().warning("torch.compile failed: running eager (slower)")
+            else:
+                self.get_logger().info(f"model step compiled: ready after {elapsed:.1f} s")
             self._start()
+        elif elapsed >= self._compile_note + 15.0:   # progress while a first start compiles
+            self._compile_note = elapsed
+            self.get_logger().info(f"still compiling the model step ({elapsed:.0f} s) ...")
 
     def _start(self) -> None:
         """Publishers and subscriptions: the node joins the control loop."""
