@@ -4,7 +4,7 @@
 track: circle          # config/tracks name or YAML path (simulator and the controller's cost map)
 mu: 0.5                # road friction of the simulated track (null: the track file's)
 controller: dpmr       # dpmr (DPM + risk-aware v_ref) | dpm | ffnn
-mode: realtime         # realtime (10 Hz wall clock) | lockstep (as fast as the nodes answer)
+mode: realtime         # realtime (10 Hz wall clock; controller trigger timer, PI trigger odom) | lockstep (as fast as the nodes answer; odom / v_des)
 record: ""             # bag directory to record everything into; "" = no recording
 duration: 0.0          # [s sim] stop after this long; 0 = until Ctrl-C
 controller_params: {}  # extra smppi_controller parameters, e.g. {samples: 512}
