@@ -41,6 +41,6 @@ smppi_controller:
     publish_rollouts: 0            # sampled rollouts published as markers (0: none)
     publish_track: true            # track edges as markers on controller/track (transient local)
     trigger: odom                  # odom: answer each odometry (lockstep); timer: own 10 Hz clock, overrun-safe (realtime: `dpm-ros up` / drive.launch.py in mode realtime set it)
-    odom_timeout: 0.5              # [s] trigger timer: no new odometry this long -> v_des 0, steering held
+    odom_timeout: 0.5              # [s] trigger timer: no new odometry this long -> v_des ramps down at 3 m/s², steering held
     stamp_window: 1.0              # [s sim] stamps further ahead of the clock are refused; further back = time jump (msg_docs/stamps.md)
     interface: ""                  # topic contract YAML (names, QoS, frames); "" = defaults (config/interface.yaml)

@@ -8,7 +8,8 @@ the plan's command is published as soon as it is ready, if that is before the ti
 sends exactly one command: when the plan misses the deadline, when the previous plan is still
 running at a tick (an **overrun**), or when no new odometry came, it is the previous plan shifted
 by the ticks since it was made (its open-loop continuation), and it is counted.  No odometry for
-``stale_ticks`` ticks: v_des 0 with the steering held.  A late plan is never published (that
+``stale_ticks`` ticks: the steering held and v_des ramping down by ``stop_step`` per tick (the
+safe stop, msg_docs/failsafe.md).  A late plan is never published (that
 would break the rate), but it becomes the fallback.
 No ROS import: the node passes in ``plan`` and ``publish``; tests drive ``tick()`` by hand.
 """
@@ -16,6 +17,7 @@ No ROS import: the node passes in ``plan`` and ``publish``; tests drive ``tick()
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -56,9 +58,15 @@ Publish = Callable[[int, float, float, str, "PlanOutput | None"], None]
 
 
 class RealtimeLoop:
-    def __init__(self, plan: Plan, publish: Publish, stale_ticks: int = 5) -> None:
+    def __init__(self, plan: Plan, publish: Publish, stale_ticks: int = 5, stop_step: float = math.inf) -> None:
+        """``stop_step`` [m/s per tick]: a "stop" lowers v_des from the last one sent by this much per
+        tick (the safe stop's deceleration × dt, msg_docs/failsafe.md); inf = v_des 0 at once."""
         if stale_ticks < 1:
             raise ValueError("stale_ticks must be >= 1")
+        if not stop_step > 0:
+            raise ValueError("stop_step must be > 0")
+        self.stop_step = float(stop_step)
+        self._last_v = 0.0
         self._plan, self._publish = plan, publish
         self.stale_ticks = int(stale_ticks)
         self.stats = LoopStats()
@@ -111,7 +119,7 @@ class RealtimeLoop:
         stamp, payload, arrived = latest
         if tick - arrived > self.stale_ticks:
             self.stats.stale += 1
-            self._send(stamp, self._last_steer, 0.0, "stop", None)
+            self._send(stamp, self._last_steer, self._stop_v(), "stop", None)
             return "stale"
         if busy:
             self.stats.overruns += 1
@@ -162,15 +170,19 @@ class RealtimeLoop:
     def _send_fallback(self, stamp: int, tick: int) -> None:
         with self._lock:
             fb = self._fallback
-        if fb is None:                      # nothing planned yet: stand still, wheel straight
-            self._send(stamp, self._last_steer, 0.0, "stop", None)
+        if fb is None:                      # nothing planned yet: slow down, wheel held
+            self._send(stamp, self._last_steer, self._stop_v(), "stop", None)
             return
         made, actions = fb
         j = min(max(tick - made, 0), len(actions) - 1)
         self._send(stamp, float(actions[j, 0]), float(actions[j, 1]), "fallback", None)
 
+    def _stop_v(self) -> float:
+        return max(0.0, self._last_v - self.stop_step)
+
     def _send(self, stamp: int, steer: float, v_des: float, kind: str, out: PlanOutput | None) -> None:
         self._last_steer = steer
+        self._last_v = v_des
         self._publish(stamp, steer, v_des, kind, out)
 
     # ---- shutdown -------------------------------------------------------------------------------

@@ -82,7 +82,8 @@ SPECS = (
     ParamSpec("trigger", "odom", "odom: answer each odometry (lockstep, deterministic); timer: own clock every dt "
               "on the newest odometry, publishing the previous plan shifted when a plan overruns (realtime)",
               choices=("odom", "timer"), dynamic=False),
-    ParamSpec("odom_timeout", 0.5, "trigger timer: no new odometry for this long -> v_des 0, steering held",
+    ParamSpec("odom_timeout", 0.5, "trigger timer: no new odometry for this long -> v_des ramps down at "
+              "3 m/s², steering held",
               lo=0.0, lo_open=True, hi=60.0, unit="s"),
     c.stamp_window_spec(),
     c.interface_spec(),
@@ -208,7 +209,8 @@ class SmppiControllerNode(Node):
 
             dt = self.core.smppi.config.dt
             self.loop = RealtimeLoop(self._plan_job, self._publish_job,
-                                     stale_ticks=max(1, math.ceil(p["odom_timeout"] / dt - 1e-9)))
+                                     stale_ticks=max(1, math.ceil(p["odom_timeout"] / dt - 1e-9)),
+                                     stop_step=self.core.fallback_decel * dt)   # the safe stop's ramp
             # The period is kept on the node's clock (sim time with use_sim_time, else wall time), polled
             # from a steady 100 Hz timer: rclpy's timers on ROS time were seen here to skip periods
             # when /clock arrives while the worker thread plans.
@@ -445,7 +447,7 @@ class SmppiControllerNode(Node):
             self._publish_plan(ns, ctrl, used, self._loop_counters())
             return
         if kind == "stop":
-            self.get_logger().warning("no fresh odometry: v_des 0, steering held", throttle_duration_sec=5.0)
+            self.get_logger().warning("no fresh odometry: v_des ramping down, steering held", throttle_duration_sec=5.0)
         elif self.loop.stats.overruns or self.loop.stats.deadline_misses:
             st = self.loop.stats
             self.get_logger().warning(f"plan not ready within the {self.core.smppi.config.dt:g} s period: sent the "

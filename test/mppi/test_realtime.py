@@ -142,3 +142,23 @@ def test_a_plan_missing_its_deadline_gives_way_to_the_fallback_and_every_tick_se
         assert len(rec.sent) == 2 and loop.stats.late == 1 and loop.stats.deadline_misses == 1
     finally:
         loop.close()
+
+
+def test_stale_odometry_stop_ramps_v_des_down_with_the_steering_held():
+    """The "stop" is the safe stop (stop_step m/s per tick), not v_des 0 at once (a full brake)."""
+    rec = Recorder()
+    loop = RealtimeLoop(plan_after(0.0), rec, stale_ticks=1, stop_step=0.3)
+    try:
+        loop.on_state(0, 5.0)
+        loop.tick()
+        loop.wait_idle(2.0)
+        steer, v0 = rec.sent[-1][1], rec.sent[-1][2]
+        for _ in range(3):
+            loop.tick()
+        stops = [s for s in rec.sent if s[3] == "stop"]
+        assert stops and all(s[1] == steer for s in stops)
+        assert [s[2] for s in stops] == pytest.approx([max(0.0, v0 - 0.3 * k) for k in range(1, len(stops) + 1)])
+    finally:
+        loop.close()
+    with pytest.raises(ValueError):
+        RealtimeLoop(plan_after(0.0), rec, stop_step=0.0)
