@@ -663,13 +663,18 @@ def _overrides(node: Any) -> dict[str, Any]:
 
 
 def _as_double(spec: ParamSpec, param: Any) -> Any:
-    """``param`` as DOUBLE (DOUBLE_ARRAY) when ``spec`` is a float (array) and it holds integers, else itself."""
+    """``param`` in the declared type: integers of a float (array) as DOUBLE (DOUBLE_ARRAY), a whole
+    double of an integer parameter (``samples:=1024.0``) as INTEGER; anything else is returned as is
+    (and judged by :meth:`ParamSpec.check`)."""
     from rclpy.parameter import Parameter
 
     if spec.kind == FLOAT and param.type_ == Parameter.Type.INTEGER:
         return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
     if spec.kind == FLOAT_ARRAY and param.type_ == Parameter.Type.INTEGER_ARRAY:
         return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
+    if (spec.kind == INT and param.type_ == Parameter.Type.DOUBLE and math.isfinite(param.value)
+            and float(param.value).is_integer()):
+        return Parameter(param.name, Parameter.Type.INTEGER, int(param.value))
     return param
 
 

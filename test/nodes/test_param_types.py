@@ -27,6 +27,10 @@ def test_integer_overrides_and_sets_become_doubles_in_process(make):
     assert list(sim.get_parameter("corner_mu").value) == [1.0] * 6
     (res,) = node.set_parameters([Parameter("kp", Parameter.Type.STRING, "1")])   # still no str -> number
     assert not res.successful
+    sim = make(VehicleSimulatorNode, mode="lockstep", wait_for_subscribers=2.0)      # a whole double for an int
+    assert sim.get_parameter("wait_for_subscribers").type_ == Parameter.Type.INTEGER
+    (res,) = sim.set_parameters([Parameter("wait_for_subscribers", Parameter.Type.DOUBLE, 1.5)])
+    assert not res.successful
 
 
 def test_ros2_param_set_on_a_running_node_stores_a_double():
