@@ -154,3 +154,14 @@ def test_launch_parameter_dicts_name_only_declared_parameters(monkeypatch, tmp_p
             if isinstance(item, dict):
                 unknown = set(item) - _declared(node.kw["executable"])
                 assert not unknown, f"{node.kw['executable']}: {unknown}"
+
+
+def test_drive_launch_realtime_runs_the_documented_realtime_triggers(monkeypatch):
+    """mode:=realtime (the default): controller trigger timer, PI trigger odom; lockstep leaves the files' odom / v_des."""
+    mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
+    base = dict(controller="dpm", track="circle", mu="0.5", mode="realtime", record="false", bag="b",
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
+    for mode, want in (("realtime", {"smppi_controller": "timer", "pi_controller": "odom"}), ("lockstep", {})):
+        got = {n.kw["executable"]: n.kw["parameters"][1]["trigger"] for n in mod._graph({**base, "mode": mode})
+               if "trigger" in n.kw["parameters"][1]}
+        assert got == want, mode
