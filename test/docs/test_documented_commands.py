@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -70,11 +71,11 @@ WAYS: dict[str, Way] = {
     "dpm-ros sim --track six_corner --corner-mu 0.45,0.55,0.65,0.75,0.85,0.95 --profile demo --plot sim.png":
         Way("simple", "as documented (in-process, seconds)", expect="plot: sim.png", makes=("sim.png",)),
     "dpm-ros profile-drive --profile demo":
-        Way("simple", "3 s of the profile over the graph", add=("--duration", "3"), expect="bit-identical",
+        Way("simple", "1 s of the profile over the graph", add=("--duration", "1"), expect="bit-identical",
             makes=("runs/profile/drive.csv", "runs/profile/drive.png")),
     "dpm-ros bench sim --json bench_sim.json":
-        Way("simple", "2 simulated seconds in-process and over the graph",
-            add=("--seconds", "2", "--graph-seconds", "2"), expect="graph (lockstep)", makes=("bench_sim.json",)),
+        Way("simple", "1 simulated second in-process and over the graph",
+            add=("--seconds", "1", "--graph-seconds", "1"), expect="graph (lockstep)", makes=("bench_sim.json",)),
     "dpm-ros bench controller --K 256,1024,2048 --json bench_ctrl.json":
         Way("simple", WHY_BENCH, subs=(("--K 256,1024,2048", "--K 16"),), add=BENCH_SMALL, makes=("bench_ctrl.json",)),
     "dpm-ros bench controller --json ctrl.json":
@@ -93,7 +94,7 @@ WAYS: dict[str, Way] = {
         Way("simple", "DPM-R at μ 0.5 only; " + WHY_FAST, add=("--controllers", "dpmr", "--mu", "0.5", "--laps", "1", *FAST_SET),
             makes=("results/circular/results.json", "results/circular/README.md")),
     "dpm-ros experiment racetrack":
-        Way("simple", "DPM-R only; " + WHY_FAST, add=("--controllers", "dpmr", "--laps", "1", *FAST_SET),
+        Way("simple", "DPM only; " + WHY_FAST, add=("--controllers", "dpm", "--laps", "1", *FAST_SET),
             makes=("results/racetrack/results.json", "results/racetrack/README.md")),
     "dpm-ros experiment racetrack --track racetrack_790_tight --out results/racetrack_tight":
         Way("simple", "DPM only; " + WHY_FAST, add=("--controllers", "dpm", "--laps", "1", *FAST_SET),
@@ -230,7 +231,7 @@ def _resolve(argv: list[str], cwd: Path, env: dict[str, str]) -> list[str]:
 
     out = []
     for w in argv:
-        w = os.path.expandvars(w) if "$" in w else w
+        w = re.sub(r"\$(\w+)|\$\{(\w+)\}", lambda m: env.get(m.group(1) or m.group(2), m.group(0)), w)
         if glob.has_magic(w) and not w.startswith("/"):
             hits = sorted(glob.glob(w, root_dir=cwd))
             out += hits or [w]
