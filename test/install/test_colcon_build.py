@@ -96,3 +96,24 @@ def test_installed_node_help(prefix, nodes, tmp_path, install_tools):
     env = install_tools.ros_env(prefix)
     node = sorted(nodes)[0]
     install_tools.run_help(install_tools.resolve_executable(env, node), env, tmp_path)
+
+
+def test_share_trees_and_ament_index(prefix, install_tools):
+    """ros2cli's view: ament_index_python finds the prefix, share/dpm_ros has config/ and launch/ whole."""
+    from ament_index_python import get_package_prefix
+
+    saved = os.environ.get("AMENT_PREFIX_PATH")
+    os.environ["AMENT_PREFIX_PATH"] = str(prefix)
+    try:
+        assert Path(get_package_prefix(PKG)) == prefix
+    finally:
+        if saved is None:
+            os.environ.pop("AMENT_PREFIX_PATH", None)
+        else:
+            os.environ["AMENT_PREFIX_PATH"] = saved
+    for folder in ("config", "launch"):
+        src = install_tools.SOURCE_ROOT / folder
+        files = [p.relative_to(src) for p in src.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+        assert files, f"{folder}/ is empty"
+        missing = [str(f) for f in files if not (prefix / "share" / PKG / folder / f).is_file()]
+        assert not missing, f"colcon did not install share/{PKG}/{folder}/{missing}"
