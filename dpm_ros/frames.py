@@ -17,7 +17,10 @@ def yaw_to_quaternion_zw(yaw: float) -> tuple[float, float]:
 
 
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
-    """Yaw [rad, (−π, π]] of a quaternion (full formula, so tilted inputs give their heading)."""
+    """Yaw [rad, (−π, π]] of a quaternion (full formula, so tilted inputs give their heading);
+    NaN when a component is not finite (atan2 would turn an infinite one into a finite heading)."""
+    if not all(math.isfinite(v) for v in (x, y, z, w)):
+        return math.nan
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 

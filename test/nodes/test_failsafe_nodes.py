@@ -166,3 +166,42 @@ def test_simulator_node_failsafe_stops_mid_corner_stable_and_in_lane(make):
     assert node.sim.observation.speed < 0.1 and node.sim.observation.brake > 0.4   # held at standstill
     assert sum("stale pedal commands" in w and "failsafe stop at 3 m/s²" in w for w in warnings) == 1
     assert sum("stale steering commands" in w and "failsafe steering" in w for w in warnings) == 1
+
+
+def test_controller_node_answers_any_non_finite_odometry_with_the_fallback(make):
+    """Property (hypothesis, derandomized): NaN/±inf in any of x, y, yaw, vx, vy, r after any number
+    of good states -> the documented fallback (last steering, v_des one ramp step lower), ERROR."""
+    from hypothesis import Phase, given, settings
+    from hypothesis import strategies as st
+
+    node = make(SmppiControllerNode, **FAST)
+    cmds, own, _ = capture(node)
+    clock = {"k": 0}
+
+    def send(**fields):
+        clock["k"] += 1
+        m = odom(clock["k"] * 100_000_000, vx=fields.get("vx", 8.0))
+        m.pose.pose.position.x = fields.get("x", 20.0)
+        m.pose.pose.position.y = fields.get("y", 0.0)
+        m.twist.twist.linear.y = fields.get("vy", 0.0)
+        m.twist.twist.angular.z = fields.get("r", 0.4)
+        if "yaw" in fields:
+            m.pose.pose.orientation.z = fields["yaw"]
+        node._on_odom(m)
+
+    @settings(max_examples=20, deadline=None, derandomize=True, database=None, phases=(Phase.explicit, Phase.generate))
+    @given(field=st.sampled_from(["x", "y", "yaw", "vx", "vy", "r"]), bad=st.sampled_from([math.nan, math.inf, -math.inf]),
+           good=st.integers(0, 2))
+    def check(field, bad, good):
+        for _ in range(good):
+            send()
+        steer, v = node.core.history.last_action
+        n0 = node.core.fallbacks["non_finite_input"]
+        send(**{field: bad})
+        assert own[-1].level == DiagnosticStatus.ERROR and node.core.fallbacks["non_finite_input"] == n0 + 1
+        cfg = node.core.smppi.config
+        assert cmds[-2][1] == pytest.approx(min(max(steer, -cfg.steer_limit), cfg.steer_limit))
+        assert cmds[-1][1] == pytest.approx(max(cfg.speed_min, v - 3.0 * cfg.dt))
+        assert all(math.isfinite(x) for _, x in cmds)
+
+    check()
