@@ -229,3 +229,44 @@ def test_a_death_past_the_respawn_limit_stops_the_graph_with_the_reason(tmp_path
     assert rc == 1, up.text()
     assert f"node pi_controller (pid {pid}) died: killed by SIGKILL; respawn limit 0 reached" in up.text()
     assert_nothing_left(up)
+
+
+def children(pid: int) -> set[int]:
+    """pids whose parent is ``pid`` (from /proc)."""
+    out = set()
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.add(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def test_collect_in_the_background_stops_every_node_on_sigterm(tmp_path):
+    """Not only ``up``: a graph runner (``dpm-ros collect``) started as ``cmd &`` does (SIGINT ignored)."""
+    exe = Path(sys.prefix) / "bin" / "dpm-ros"
+    argv = [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
+    with open(tmp_path / "collect.out", "w") as out:
+        proc = subprocess.Popen([*argv, "collect", "--out", str(tmp_path / "bags"), "--minutes", "5",
+                                 "--max-episodes", "1"], stdout=out, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    nodes: set[int] = set()
+    try:
+        deadline = time.monotonic() + START_TIMEOUT
+        while len(nodes) < 4 and time.monotonic() < deadline and proc.poll() is None:
+            nodes |= children(proc.pid)
+            time.sleep(0.2)
+        assert len(nodes) >= 4, (nodes, (tmp_path / "collect.out").read_text())
+        os.kill(proc.pid, signal.SIGTERM)
+        proc.wait(STOP_TIMEOUT)
+        assert not {p for p in nodes if alive(p)}, (tmp_path / "collect.out").read_text()
+    finally:
+        for pid in {proc.pid, *nodes}:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        proc.wait(10)
