@@ -22,6 +22,8 @@ import yaml
 
 from dpm_ros.bag.errors import BagError
 from dpm_ros.bag.qos import QosProfile, _yaml_dump, _yaml_load, parse_profiles, profiles_to_list
+from dpm_ros.limits import MAX_METADATA_BYTES
+from dpm_ros.userfiles import read_regular
 
 
 METADATA_FILE = "metadata.yaml"
@@ -228,14 +230,20 @@ def parse_metadata(text: str, where: str = METADATA_FILE, *, require_top_key: bo
         data = None
     if not isinstance(data, Mapping):
         raise BagError(f"{where} has no {TOP_KEY} map")
-    return metadata_from_dict(data, where)
+    try:
+        return metadata_from_dict(data, where)
+    except (TypeError, AttributeError, OverflowError, RecursionError) as err:  # a list where a map belongs ...
+        raise BagError(f"{where}: malformed ({type(err).__name__}: {' '.join(str(err).split())[:120]})") from None
 
 
 def read_metadata(bag_dir: str | os.PathLike[str]) -> BagMetadata:
     """Read ``<bag_dir>/metadata.yaml``; BagError with a one-line reason when missing or invalid."""
     path = Path(bag_dir) / METADATA_FILE
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = read_regular(path, BagError, inside=Path(bag_dir), max_bytes=MAX_METADATA_BYTES)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise BagError(f"{path} is not UTF-8 text (byte {err.start})") from None
     except FileNotFoundError:
         raise BagError(f"{bag_dir} has no {METADATA_FILE}; if the recording was killed, "
                        f"`dpm-ros bag repair {bag_dir}` rebuilds it") from None
@@ -265,9 +273,11 @@ def storage_file_name(bag_dir: str | os.PathLike[str], index: int) -> str:
 def repair(bag_dir: str | os.PathLike[str]) -> RepairReport:
     """Make a bag whose recording was killed readable again.
 
-    Every ``.mcap`` file without a valid summary is rewritten from its intact records (everything
-    up to the last complete chunk; a truncated chunk is dropped), then ``metadata.yaml`` is rebuilt
-    from the files.  A bag that needs nothing is left alone apart from a fresh ``metadata.yaml``.
+    Every ``.mcap`` file without a valid summary, or with a chunk that does not read (CRC, limits),
+    is rewritten from its intact records (a truncated last chunk and damaged chunks are dropped and
+    reported); the new file is read back in full before it replaces the old one.  Then
+    ``metadata.yaml`` is rebuilt from the files, and the bag must open without a problem.  A bag
+    that needs nothing is left alone apart from a fresh ``metadata.yaml``.
     """
     from dpm_ros.bag.reader import rebuild_metadata, recover_file, scan_directory
 
@@ -292,7 +302,18 @@ def repair(bag_dir: str | os.PathLike[str]) -> RepairReport:
     meta = rebuild_metadata(bag_dir, paths, previous=old)
     write_metadata(bag_dir, meta)
     report.metadata = meta
+    _check_repaired(bag_dir)
     return report
+
+
+def _check_repaired(bag_dir: Path) -> None:
+    """A repair only reports success on a bag that now opens without a problem."""
+    from dpm_ros.bag.reader import BagReader
+
+    with BagReader(bag_dir) as bag:
+        damaged = [f"{s.path.name}: {s.problem}" for s in bag.scans if s.problem]
+    if damaged:
+        raise BagError(f"{bag_dir}: still damaged after the repair: {damaged[0]}")
 
 
 @dataclass

@@ -24,7 +24,20 @@ _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when availabl
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
+class AliasRefused(yaml.YAMLError):
+    """Bag YAML with an alias (``*name``): nothing rosbag2 or dpm_ros writes, and the way a few
+    bytes expand to gigabytes ("billion laughs")."""
+
+
 def _yaml_load(text: str | bytes) -> Any:
+    """Safe-load bag YAML, refusing aliases before anything is built (an event pass, in libyaml;
+    skipped when the text has no ``*``, as every alias does)."""
+    star = "*" if isinstance(text, str) else b"*"
+    for event in yaml.parse(text, Loader=_Loader) if star in text else ():
+        if isinstance(event, yaml.AliasEvent):
+            mark = event.start_mark
+            where = f" (line {mark.line + 1})" if mark is not None else ""
+            raise AliasRefused(f"YAML alias *{event.anchor}{where}: aliases are not allowed in bag metadata")
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - a safe loader
 
 

@@ -40,8 +40,7 @@ from mcap.records import (
     Schema,
     Statistics,
 )
-from mcap.stream_reader import breakup_chunk
-
+from dpm_ros.bag.chunk import HEAD_PROBE, ChunkDamage, chunk_head, chunk_records
 from dpm_ros.bag.errors import BagError
 from dpm_ros.bag.metadata import (
     METADATA_FILE,
@@ -57,6 +56,8 @@ from dpm_ros.bag.metadata import (
     split_index,
 )
 from dpm_ros.bag.qos import parse_profiles
+from dpm_ros.limits import MAX_EMPTY_RECORDS
+from dpm_ros.userfiles import open_regular
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_LEN = 1 + 8 + 20  # opcode, length, summary_start, summary_offset_start, summary_crc
@@ -103,6 +104,8 @@ class FileScan:
     metadata: list[Metadata] = field(default_factory=list)
     compression: str = ""
     problem: str = ""
+    skipped: list[str] = field(default_factory=list)  # damaged chunks a repair scan stepped over
+    damaged: bool = False  # data lost to damage, not just the tail of a killed recording
 
     @property
     def message_count(self) -> int:
@@ -162,16 +165,16 @@ def _stream(body: bytes) -> ReadDataStream:
     return ReadDataStream(io.BytesIO(body))
 
 
-def _chunk_records(body: bytes, where: str) -> list[Any]:
-    """Schema/Channel/Message records of one chunk body, CRC-checked; BagError when damaged."""
+def _chunk(body: bytes, where: str) -> tuple[Chunk, list[Any]]:
+    """(chunk, its Schema/Channel/Message records), CRC-checked and within the limits; BagError when damaged."""
     try:
-        chunk = Chunk.read(_stream(body))
-        if len(chunk.data) == 0 and chunk.uncompressed_size:
-            raise ValueError("no data")
-        return breakup_chunk(chunk, validate_crc=True)
-    except Exception as err:  # noqa: BLE001 - zstd/lz4/struct/CRC errors all mean "damaged"
-        text = " ".join(str(err).split()) or type(err).__name__
-        raise BagError(f"{where}: damaged chunk ({text[:120]})") from None
+        return chunk_records(body)
+    except ChunkDamage as err:
+        raise BagError(f"{where}: damaged chunk ({' '.join(str(err).split())[:200]})") from None
+
+
+def _chunk_records(body: bytes, where: str) -> list[Any]:
+    return _chunk(body, where)[1]
 
 
 def read_chunk_at(f: BinaryIO, ref: ChunkRef, where: str) -> list[Any]:
@@ -182,15 +185,18 @@ def read_chunk_at(f: BinaryIO, ref: ChunkRef, where: str) -> list[Any]:
     opcode, length = struct.unpack("<BQ", head)
     if opcode != Opcode.CHUNK:
         raise BagError(f"{where}: no chunk at byte {ref.offset}")
+    if length > os.fstat(f.fileno()).st_size - ref.offset - 9:
+        raise BagError(f"{where}: chunk at byte {ref.offset} declares {length} bytes, beyond the end of the file")
     body = f.read(length)
     if len(body) < length:
         raise BagError(f"{where}: chunk at byte {ref.offset} is cut off")
     return _chunk_records(body, where)
 
 
-def _open_mcap(path: Path) -> tuple[BinaryIO, int, Header]:
+def _open_mcap(path: Path, inside: Path | None = None) -> tuple[BinaryIO, int, Header]:
+    """Open an MCAP file (a regular file; with ``inside``, not a symlink out of that folder)."""
     try:
-        f = open(path, "rb")  # noqa: SIM115 - returned to the caller
+        f = open_regular(path, BagError, inside=inside)
     except FileNotFoundError:
         raise BagError(f"{path} does not exist") from None
     except OSError as err:
@@ -216,8 +222,9 @@ def _open_mcap(path: Path) -> tuple[BinaryIO, int, Header]:
 
 
 # ---- scanning ---------------------------------------------------------------------------------------
-def _scan_summary(f: BinaryIO, size: int, scan: FileScan) -> bool:
-    """Fill ``scan`` from the summary section; False when there is no usable summary."""
+def _scan_summary(f: BinaryIO, size: int, scan: FileScan, *, check_chunks: bool = True) -> bool:
+    """Fill ``scan`` from the summary section; False when there is no usable summary (or, with
+    ``check_chunks``, when an indexed chunk's head is not sound)."""
     if size < 8 + 9 + _FOOTER_LEN + 8:
         return False
     f.seek(size - 8 - _FOOTER_LEN)
@@ -259,6 +266,8 @@ def _scan_summary(f: BinaryIO, size: int, scan: FileScan) -> bool:
         return False
     if any(ch.schema_id and ch.schema_id not in scan.schemas for ch in scan.channels.values()):
         return False
+    if check_chunks and not _chunk_heads_sound(f, size, scan):
+        return False
     scan.counts = {int(k): int(v) for k, v in stats.channel_message_counts.items() if v}
     if stats.message_count:
         scan.start_ns, scan.end_ns = stats.message_start_time, stats.message_end_time
@@ -274,12 +283,40 @@ def _scan_summary(f: BinaryIO, size: int, scan: FileScan) -> bool:
     return True
 
 
-def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | None = None) -> None:
+def _chunk_heads_sound(f: BinaryIO, size: int, scan: FileScan) -> bool:
+    """Every indexed chunk is a chunk record inside the file whose declared sizes are within the
+    limits (a few bytes read per chunk).  Otherwise the file is scanned, which names the damage."""
+    for ref in scan.chunks:
+        f.seek(ref.offset)
+        probe = f.read(9 + HEAD_PROBE)
+        if len(probe) < 9:
+            return False
+        opcode, length = struct.unpack_from("<BQ", probe)
+        if opcode != Opcode.CHUNK or length > size - ref.offset - 9:
+            return False
+        try:
+            chunk_head(probe[9:], length)
+        except ChunkDamage:
+            return False
+    return True
+
+
+def _ends_with_magic(f: BinaryIO, size: int) -> bool:
+    at = f.tell()
+    f.seek(max(size - 8, 0))
+    closed = size >= 16 and f.read(8) == MAGIC
+    f.seek(at)
+    return closed
+
+
+def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | None = None,
+                  skip_damaged: bool = False) -> None:
     """Walk the data section record by record from just after the header.
 
     Stops at DataEnd/Footer (complete), at the end of the file, or at the first truncated or
     damaged record (``scan.problem`` says which).  ``keep`` collects the intact records in order
-    (chunks broken up), for rewriting a damaged file.
+    (chunks broken up), for rewriting a damaged file; ``skip_damaged`` steps over a damaged chunk
+    whose record framing is intact (listed in ``scan.skipped``) instead of stopping there.
     """
     scan.schemas.clear()
     scan.channels.clear()
@@ -291,12 +328,18 @@ def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | N
     f.seek(8)
     _read_record(f, size)  # header
     where = scan.path.name
+    empty = 0
     while True:
         try:
             rec = _read_record(f, size)
         except _Truncated as t:
-            scan.problem = (f"truncated at byte {t.offset} of {size}: the last, incomplete chunk "
-                            "is lost (the recording was probably killed)")
+            if _ends_with_magic(f, size):  # a closed file: a record reaching past its end is damage
+                scan.problem = (f"record at byte {t.offset} declares more bytes than the file holds; "
+                                "the rest of the file is lost")
+                scan.damaged = True
+            else:
+                scan.problem = (f"truncated at byte {t.offset} of {size}: the last, incomplete chunk "
+                                "is lost (the recording was probably killed)")
             break
         if rec is None:
             scan.problem = "ends without a summary (the recording was probably killed)"
@@ -305,9 +348,26 @@ def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | N
         if opcode in (Opcode.DATA_END, Opcode.FOOTER):
             scan.complete = True
             break
+        if opcode == 0:
+            scan.problem = (f"reserved opcode 0 at byte {offset} (zero-filled or garbage from there on); "
+                            "the rest of the file is lost")
+            scan.damaged = True
+            break
+        empty += not body
+        if empty > MAX_EMPTY_RECORDS:
+            scan.problem = (f"more than {MAX_EMPTY_RECORDS} empty records by byte {offset} (garbage); "
+                            "the rest of the file is lost")
+            scan.damaged = True
+            break
         try:
             if opcode == Opcode.CHUNK:
-                records = _chunk_records(body, where)
+                try:
+                    chunk, records = _chunk(body, where)
+                except BagError as err:
+                    if not skip_damaged:
+                        raise
+                    scan.skipped.append(f"{str(err).removeprefix(where + ': ')} at byte {offset}")
+                    continue
                 n = 0
                 for r in records:
                     if isinstance(r, Message):
@@ -318,7 +378,6 @@ def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | N
                         scan.schemas[r.id] = r
                     elif isinstance(r, Channel):
                         scan.channels[r.id] = r
-                chunk = Chunk.read(_stream(body))
                 scan.compression = scan.compression or chunk.compression
                 if n:
                     scan.chunks.append(ChunkRef(offset, len(body) + 9, chunk.message_start_time,
@@ -349,9 +408,11 @@ def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | N
                     keep.append(md)
         except BagError as err:
             scan.problem = f"{str(err).removeprefix(where + ': ')} at byte {offset}; the rest of the file is lost"
+            scan.damaged = True
             break
         except Exception as err:  # noqa: BLE001 - a record that does not parse
             scan.problem = f"unreadable record at byte {offset} ({type(err).__name__}); the rest of the file is lost"
+            scan.damaged = True
             break
     scan.counts = {k: v for k, v in scan.counts.items() if v}
     if scan.complete:  # all data intact, but no usable summary (readable; a repair adds one)
@@ -359,10 +420,11 @@ def _scan_records(f: BinaryIO, size: int, scan: FileScan, *, keep: list[Any] | N
         scan.problem = NO_SUMMARY
 
 
-def scan_file(path: str | os.PathLike[str]) -> FileScan:
-    """Index one MCAP file (BagError when it is not an MCAP file at all)."""
+def scan_file(path: str | os.PathLike[str], inside: Path | None = None) -> FileScan:
+    """Index one MCAP file (BagError when it is not an MCAP file at all, or not a regular file;
+    with ``inside``, also when it is a symlink out of that folder)."""
     path = Path(path)
-    f, size, header = _open_mcap(path)
+    f, size, header = _open_mcap(path, inside)
     with f:
         scan = FileScan(path=path, size=size, profile=header.profile, library=header.library)
         if not _scan_summary(f, size, scan):
@@ -372,9 +434,13 @@ def scan_file(path: str | os.PathLike[str]) -> FileScan:
 
 
 def scan_directory(bag_dir: str | os.PathLike[str]) -> list[Path]:
-    """The ``.mcap`` files of a bag directory in split order (``_0``, ``_1``, ...)."""
+    """The ``.mcap`` entries of a bag directory in split order (``_0``, ``_1``, ...).
+
+    Everything named ``*.mcap`` but a directory, so that a FIFO or device there is refused by
+    :func:`scan_file` (with the reason) rather than skipped in silence.
+    """
     d = Path(bag_dir)
-    files = [p for p in d.iterdir() if p.is_file() and p.suffix == ".mcap"]
+    files = [p for p in d.iterdir() if p.suffix == ".mcap" and not p.is_dir()]
     return sorted(files, key=lambda p: (split_index(p), p.name))
 
 
@@ -417,12 +483,40 @@ def rebuild_metadata(bag_dir: str | os.PathLike[str], paths: Sequence[Path],
     scans = []
     for p in paths:
         try:
-            scans.append(scan_file(p))
+            scans.append(scan_file(p, Path(bag_dir)))
         except BagError:
             continue
     if not scans:
         raise BagError(f"{bag_dir}: none of its .mcap files is readable")
     return metadata_from_scans(scans, previous)
+
+
+def _chunks_verify(f: BinaryIO, scan: FileScan) -> str | None:
+    """None when every chunk of ``scan`` reads (CRC, limits) and the counts add up, else why not."""
+    n = 0
+    for ref in sorted(scan.chunks, key=lambda r: r.offset):
+        try:
+            n += sum(isinstance(r, Message) for r in read_chunk_at(f, ref, scan.path.name))
+        except BagError as err:
+            return str(err)
+    if n != scan.message_count:
+        return f"{scan.path.name}: its chunks hold {n} messages, its summary says {scan.message_count}"
+    return None
+
+
+def _verify_rewrite(tmp: Path, path: Path, kept: int) -> None:
+    """Read the rewritten file back before it replaces the original: summary, every chunk, the count."""
+    try:
+        f, size, _ = _open_mcap(tmp)
+        with f:
+            scan = FileScan(path=tmp, size=size)
+            why = (_chunks_verify(f, scan) if _scan_summary(f, size, scan) else "it has no summary")
+    except BagError as err:
+        why = str(err)
+    if why is None and scan.message_count != kept:
+        why = f"it holds {scan.message_count} messages, {kept} were written"
+    if why is not None:
+        raise BagError(f"{path}: the repaired file does not read back ({why}); the original is left as it was")
 
 
 def recover_file(path: str | os.PathLike[str]) -> FileRepair | None:
@@ -436,14 +530,17 @@ def recover_file(path: str | os.PathLike[str]) -> FileRepair | None:
     from dpm_ros.bag.writer import DEFAULT_CHUNK_SIZE, _Sink
 
     path = Path(path)
-    f, size, header = _open_mcap(path)
+    f, size, header = _open_mcap(path, path.parent)
     with f:
         scan = FileScan(path=path, size=size, profile=header.profile, library=header.library)
-        if _scan_summary(f, size, scan):
+        summary = _scan_summary(f, size, scan, check_chunks=False)  # every chunk is read next
+        if summary and _chunks_verify(f, scan) is None:
             return None
+        # a sound summary lists every schema and channel: the messages of later chunks are kept
+        # even when the chunk that first defined their channel is the damaged one
+        records: list[Any] = [*scan.schemas.values(), *scan.channels.values()] if summary else []
         scan = FileScan(path=path, size=size, profile=header.profile, library=header.library)
-        records: list[Any] = []
-        _scan_records(f, size, scan, keep=records)
+        _scan_records(f, size, scan, keep=records, skip_damaged=True)
     tmp = path.with_name(f".{path.name}.repair")
     if tmp.exists():
         tmp.unlink()
@@ -471,13 +568,14 @@ def recover_file(path: str | os.PathLike[str]) -> FileRepair | None:
             elif isinstance(r, Metadata):
                 w.add_metadata(r.name, dict(r.metadata))
         w.finish()
+        sink.close()
+        _verify_rewrite(tmp, path, kept)
     except BaseException:
         sink.close()
         tmp.unlink(missing_ok=True)
         raise
-    sink.close()
     os.replace(tmp, path)
-    dropped = "" if scan.problem == NO_SUMMARY else scan.problem
+    dropped = "; ".join(scan.skipped + ([scan.problem] if scan.problem and scan.problem != NO_SUMMARY else []))
     return FileRepair(path=path, messages_kept=kept, chunks_kept=len(scan.chunks) + (1 if scan.loose else 0),
                       dropped=dropped)
 
@@ -500,6 +598,7 @@ class BagReader:
         self._schemas: dict[str, Schema] = {}
         self._decoders: dict[str, Any] = {}
         self._handles: dict[int, BinaryIO] = {}
+        self._damage: list[str] = []
 
     # ---- lifetime -----------------------------------------------------------------------------
     def open(self) -> BagReader:
@@ -521,10 +620,10 @@ class BagReader:
         if (path / METADATA_FILE).exists():
             meta = read_metadata(path)
             files = [path / Path(p).name for p in meta.relative_file_paths]
-            missing = [p for p in files if not p.is_file()]
+            missing = [p for p in files if not os.path.lexists(p)]
             for p in missing:
                 self._problems.append(f"{p.name}, listed in {METADATA_FILE}, is missing")
-            files = [p for p in files if p.is_file()]
+            files = [p for p in files if os.path.lexists(p)]
             if not files:
                 raise BagError(f"{path}: none of the files listed in {METADATA_FILE} exists")
         else:
@@ -536,12 +635,13 @@ class BagReader:
         errors = []
         for p in files:
             try:
-                self._scans.append(scan_file(p))
+                self._scans.append(scan_file(p, path))
             except BagError as err:
                 errors.append(str(err))
         if not self._scans:
             raise BagError(errors[0] if len(errors) == 1 else f"{path}: no readable .mcap file ({errors[0]})")
         self._problems.extend(errors)
+        self._damage.extend(errors)
         self._finish_open(meta)
         return self
 
@@ -555,6 +655,8 @@ class BagReader:
                 self._problems.append(f"{scan.path.name} is damaged: {scan.problem}; "
                                       f"{scan.message_count} messages are readable; "
                                       f"`dpm-ros bag repair {self._bag_dir}` keeps them and fixes the file")
+                if scan.damaged:
+                    self._damage.append(self._problems[-1])
             if scan.profile != "ros2":
                 self._problems.append(f"{scan.path.name}: MCAP profile is {scan.profile!r}, not 'ros2'")
         rebuilt = metadata_from_scans(self._scans, meta)
@@ -624,6 +726,13 @@ class BagReader:
         return list(self._problems)
 
     @property
+    def damage(self) -> list[str]:
+        """The problems of files that lost data to damage (a damaged chunk, garbage, a file that is
+        not MCAP) rather than to a killed recording's missing tail or summary; empty when none."""
+        self._check()
+        return list(self._damage)
+
+    @property
     def files(self) -> list[Path]:
         self._check()
         return [s.path for s in self._scans]
@@ -658,7 +767,7 @@ class BagReader:
         h = self._handles.get(index)
         if h is None:
             try:
-                h = self._handles[index] = open(self._scans[index].path, "rb")  # noqa: SIM115
+                h = self._handles[index] = open_regular(self._scans[index].path, BagError)
             except OSError as err:
                 raise BagError(f"cannot open {self._scans[index].path}: {err.strerror or err}") from None
         return h

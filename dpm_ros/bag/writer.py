@@ -38,6 +38,7 @@ from dpm_ros.bag.metadata import (
     write_metadata,
 )
 from dpm_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
+from dpm_ros.limits import MAX_CHUNK_UNCOMPRESSED
 
 PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"
@@ -125,8 +126,8 @@ class BagWriter:
                  loader: schema_mod.Loader | None = None) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"compression {compression!r} is not one of {', '.join(COMPRESSIONS)}")
-        if chunk_size <= 0:
-            raise BagError(f"chunk_size must be > 0, got {chunk_size}")
+        if not 0 < chunk_size <= MAX_CHUNK_UNCOMPRESSED:
+            raise BagError(f"chunk_size must be in 1..{MAX_CHUNK_UNCOMPRESSED} (what readers accept), got {chunk_size}")
         if max_bag_size < 0 or max_bag_duration_ns < 0:
             raise BagError("max_bag_size and max_bag_duration must be >= 0")
         self.path = Path(path)

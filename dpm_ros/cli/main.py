@@ -7,6 +7,7 @@ Each subcommand lives in its own module exposing ``add_parser(subparsers)`` (whi
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -44,9 +45,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dpm-ros: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError, RuntimeError) as err:
-        print(f"dpm-ros {args.command}: error: {err}", file=sys.stderr)
-        return 2
+    except (ValueError, OSError, RuntimeError, MemoryError) as err:
+        # BagError and ModelFileError are ValueErrors; OSError/MemoryError come from user files
+        return error_line(args.command, err)
+
+
+def error_line(command: str, err: BaseException) -> int:
+    """Print ``dpm-ros <command>: error: <one line>`` (the traceback too with ``DPM_ROS_TRACEBACK=1``); 2."""
+    if os.environ.get("DPM_ROS_TRACEBACK"):
+        import traceback
+
+        traceback.print_exception(err)
+    text = " ".join(str(err).split())
+    if isinstance(err, OSError) and err.strerror:
+        text = f"{err.filename}: {err.strerror}" if err.filename else err.strerror
+    elif isinstance(err, MemoryError) or not text:
+        text = f"{type(err).__name__}{': ' + text if text else ' (the input asks for more memory than there is)'}"
+    print(f"dpm-ros {command}: error: {text}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -58,6 +58,7 @@ def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | Non
 
     ``topics``: interface key -> recorded name, for bags recorded under other names than the contract's.
     """
+    from dpm_ros.bag.errors import BagError
     from dpm_ros.bag.reader import BagReader
 
     path = Path(path)
@@ -69,6 +70,8 @@ def episode_from_bag(path: str | Path, name: str | None = None, meta: dict | Non
     truth: dict[str, dict[int, float]] = {k: {} for k in ("fy_front", "fy_rear", "alpha_front", "alpha_rear",
                                                           "mu_min", "steer")}
     with BagReader(path) as bag:
+        if bag.damage:  # a killed recording's lost tail is fine; data lost to damage is not
+            raise BagError(bag.damage[0])
         recorded = bag.topics()
         present = [names[t] for t in TOPICS if names[t] in recorded]
         missing = [names[t] for t in (ODOM, STEERING, V_DES) if names[t] not in present]
@@ -140,24 +143,32 @@ def episodes_from_folder(folder: str | Path, progress: bool = False) -> list[Epi
     if progress:
         from tqdm import tqdm
 
-        dirs = tqdm(list(dirs), desc="read bags", unit="bag")
+        dirs = tqdm(list(dirs), desc="read bags", unit="bag", disable=None)  # None: only on a terminal
     return [episode_from_bag(d, name=d.name, meta=manifest.get(d.name, {}), topics=renamed) for d in dirs]
 
 
 def bag_files_hash(folder: str | Path) -> str:
-    """SHA-256 over the names and bytes of every bag file and the manifest below ``folder``."""
+    """SHA-256 over the names and bytes of every bag file and the manifest below ``folder``.
+
+    Regular files only (a FIFO or ``/dev/urandom`` would be read forever), none a symlink out of
+    its bag: :class:`~dpm_ros.bag.errors.BagError` names the file otherwise.
+    """
     import hashlib
+
+    from dpm_ros.bag.errors import BagError
+    from dpm_ros.userfiles import open_regular
 
     h = hashlib.sha256()
     for d in bag_dirs(folder):
         for f in sorted(d.glob("*.mcap")):
             h.update(f"{d.name}/{f.name}".encode())
-            with open(f, "rb") as fh:
+            with open_regular(f, BagError, inside=d) as fh:
                 for block in iter(lambda: fh.read(1 << 20), b""):
                     h.update(block)
     manifest = Path(folder) / "campaign.yaml"
-    if manifest.is_file():
-        h.update(manifest.read_bytes())
+    if manifest.exists():
+        with open_regular(manifest, BagError, inside=Path(folder)) as fh:
+            h.update(fh.read())
     return h.hexdigest()
 
 

@@ -6,6 +6,8 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from dpm_ros.limits import MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH, MAX_HISTORY, MAX_SUBSTEPS
+
 STATE_NAMES = ("vx", "vy", "r")
 ACTION_NAMES = ("delta", "v_des")
 FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
@@ -124,18 +126,23 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.kind not in ("ffnn", "dpm"):
             raise ValueError(f"model kind must be 'ffnn' or 'dpm', got {self.kind!r}")
-        if not (isinstance(self.history, int) and self.history >= 1):
-            raise ValueError(f"history must be a positive integer, got {self.history!r}")
-        if not self.hidden or any(not isinstance(w, int) or w < 1 for w in self.hidden):
-            raise ValueError(f"hidden widths must be positive integers, got {self.hidden!r}")
+        if not (isinstance(self.history, int) and not isinstance(self.history, bool)
+                and 1 <= self.history <= MAX_HISTORY):
+            raise ValueError(f"history must be an integer in 1..{MAX_HISTORY}, got {self.history!r}")
+        if isinstance(self.hidden, list):
+            object.__setattr__(self, "hidden", tuple(self.hidden))
+        if (not isinstance(self.hidden, tuple) or not 1 <= len(self.hidden) <= MAX_HIDDEN_LAYERS
+                or any(not isinstance(w, int) or not 1 <= w <= MAX_HIDDEN_WIDTH for w in self.hidden)):
+            raise ValueError(f"hidden must be 1..{MAX_HIDDEN_LAYERS} widths in 1..{MAX_HIDDEN_WIDTH}, "
+                             f"got {_short(self.hidden)}")
         if self.steering not in STEERING_MODES:
             raise ValueError(f"steering must be one of {STEERING_MODES}, got {self.steering!r}")
         if self.tire_model not in TIRE_MODELS:
             raise ValueError(f"tire_model must be one of {TIRE_MODELS}, got {self.tire_model!r}")
         if self.combined_slip not in COMBINED_SLIP:
             raise ValueError(f"combined_slip must be one of {COMBINED_SLIP}, got {self.combined_slip!r}")
-        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 50):
-            raise ValueError(f"substeps must be an integer in 1..50, got {self.substeps!r}")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= MAX_SUBSTEPS):
+            raise ValueError(f"substeps must be an integer in 1..{MAX_SUBSTEPS}, got {self.substeps!r}")
         if (self.steering != "command" or self.relaxation) and self.history < 2:
             raise ValueError(f"steering {self.steering!r} and relaxation need a history of at least 2 steps")
         if self.coefficient_ranges is not None:
@@ -168,6 +175,11 @@ class ModelConfig:
         d["vehicle"] = VehicleConstants(**d["vehicle"])
         d["hidden"] = tuple(int(w) for w in d["hidden"])
         return cls(**d)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _checked_ranges(ranges: dict) -> dict[str, list[float]]:
