@@ -194,3 +194,27 @@ def test_old_fixed_brake_with_steering_held_spins_the_car(cars):
     10.8° at μ 0.7, both while faster than 1 m/s); the safe stop keeps the same car under 5°."""
     betas = {mu: worst(*stop_in_corner(cars["rear_brakes"], mu, "old"))[0] for mu in (0.4, 0.7, 1.0)}
     assert max(betas.values()) > BETA_MAX, {mu: math.degrees(b) for mu, b in betas.items()}
+
+
+# ---- property: any state, finite or not -----------------------------------------------------------
+from hypothesis import Phase, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_any = st.one_of(st.floats(-1e6, 1e6), st.sampled_from([math.nan, math.inf, -math.inf]))
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, database=None, phases=(Phase.explicit, Phase.generate))
+@given(start=st.tuples(_any, _any, _any, _any), states=st.lists(st.tuples(_any, _any, _any, _any), min_size=1,
+                                                                max_size=6), dt=st.sampled_from([0.1, 0.0, math.nan]))
+def test_the_stop_is_finite_and_bounded_for_any_state(start, states, dt):
+    """For any start and measured states (NaN/inf included): steering within the lock, v_target ≥ 0,
+    decel in [0, decel], and the car failsafe's pedals in [0, 1] with the throttle closed."""
+    cfg = SafeStopConfig(max_steer=0.5)
+    stop, car = SafeStop(cfg), CarFailsafe(cfg, 0.1)
+    stop.start(*start)
+    for vx, vy, r, ax in states:
+        cmd = stop.update(vx, vy, r, dt)
+        assert all(math.isfinite(x) for x in cmd)
+        assert abs(cmd.steer) <= 0.5 and cmd.v_target >= 0.0 and 0.0 <= cmd.decel <= cfg.decel
+        steer, thr, brk = car.command((0.1, 0.3, 0.0), True, True, vx, vy, r, ax, start[3], dt)
+        assert math.isfinite(steer) and abs(steer) <= 0.5 and thr == 0.0 and 0.0 <= brk <= 1.0
