@@ -178,3 +178,40 @@ def shared_only(names: Sequence[str], argv: Sequence[str], node_fqn: str) -> set
             elif pattern == fqn:
                 own.update(params)
     return {n for n in names if n in shared and n not in own}
+
+
+def node_fqn(argv: Sequence[str], name: str) -> str:
+    """The node's fully qualified name after ``-r __node:=`` / ``-r __ns:=`` remaps in ``argv``."""
+    ns = "/"
+    for flag, rule in ros_param_args(argv).rules:
+        src, _, dst = rule.partition(":=")
+        src = src.split(":", 1)[1] if ":" in src else src      # 'node:__ns:=' names the node first
+        if flag == "-r" and src == "__node" and dst:
+            name = dst
+        elif flag == "-r" and src == "__ns" and dst:
+            ns = dst
+    return f"/{ns.strip('/')}/{name}".replace("//", "/")
+
+
+def names_set_for(argv: Sequence[str], fqn: str) -> set[str]:
+    """Parameter names ``argv`` sets for this very node: ``-p`` (unprefixed or prefixed with its name)
+    and the params-file sections naming ``fqn`` — not the shared wildcard sections."""
+    out: set[str] = set()
+    args = ros_param_args(argv)
+    base = fqn.rsplit("/", 1)[-1]
+    for flag, rule in args.rules:
+        if flag != "-p":
+            continue
+        target = rule.split(":=", 1)[0]
+        node, _, pname = target.rpartition(":")
+        if not node or node in (base, fqn):
+            out.add(pname)
+    for path in args.files:
+        try:
+            doc = _load(path)
+        except Exception:  # noqa: BLE001 - checked by params_file_error already
+            continue
+        for pattern, params in sections(doc):
+            if not is_wildcard(pattern) and pattern == fqn:
+                out.update(params)
+    return out

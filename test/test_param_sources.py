@@ -55,3 +55,20 @@ def test_rules_rcl_would_refuse():
     assert "from:=to" in rule_error("-r", "foo")
     assert ros_args_error(["n", "--ros-args", "-p", "kp:=1"]) is None
     assert "no value" in ros_args_error(["n", "--ros-args", "-p", "kp:="])
+
+
+def test_node_fqn_follows_remaps():
+    from dpm_ros.param_sources import node_fqn
+
+    assert node_fqn(["n"], "pi_controller") == "/pi_controller"
+    assert node_fqn(["n", "--ros-args", "-r", "__node:=pi2", "-r", "__ns:=/car"], "pi_controller") == "/car/pi2"
+
+
+def test_names_set_for_this_node_leave_out_wildcards_and_other_nodes(tmp_path):
+    from dpm_ros.param_sources import names_set_for
+
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters: {shared: 1}\npi_controller:\n  ros__parameters: {own: 1}\n"
+                 "other:\n  ros__parameters: {theirs: 1}\n")
+    argv = ["n", "--ros-args", "--params-file", str(f), "-p", "a:=1", "-p", "pi_controller:b:=1", "-p", "other:c:=1"]
+    assert names_set_for(argv, "/pi_controller") == {"own", "a", "b"}

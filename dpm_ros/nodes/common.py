@@ -914,6 +914,27 @@ def make_executor(context: Any = None) -> Any:
     return SingleThreadedExecutor(context=context)
 
 
+#: Parameters rclpy declares on every node itself.
+RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
+def _early_unknown(node_cls: Any, argv: Sequence[str], name: str) -> str | None:
+    """Unknown names set for the node, found before ``prepare`` (the simulator compiles for a minute
+    on a fresh install) from the node module's ``SPECS``; :meth:`NodeParams._refuse_unknown` stays
+    the authority once the node exists."""
+    from dpm_ros.param_sources import names_set_for, node_fqn
+
+    specs = getattr(sys.modules.get(getattr(node_cls, "__module__", ""), None), "SPECS", None)
+    if not specs:
+        return None
+    known = {s.name for s in specs} | set(RCLPY_PARAMETERS)
+    unknown = sorted(names_set_for(argv, node_fqn(argv, name)) - known)
+    if not unknown:
+        return None
+    return (f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(unknown)}; "
+            f"{name} knows: {', '.join(sorted(known))}")
+
+
 def _rcl_error_text(err: BaseException) -> str:
     """rcl's message without its C source locations (``..., at /project/src/parser.c:271``)."""
     import re
@@ -993,8 +1014,8 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
     name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
     from dpm_ros.param_sources import ros_args_error
 
-    reason = ros_args_error(argv)          # a missing params file, a bad -p rule: one line, not rcl's traceback
-    if reason:
+    reason = ros_args_error(argv) or _early_unknown(node_cls, argv, name)
+    if reason:                             # a missing params file, a bad -p rule, a typo: one line, at once
         get_logger(name).error(f"cannot start: {reason}")
         return 2
     _ARGV = argv

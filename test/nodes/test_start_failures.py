@@ -64,7 +64,7 @@ def test_missing_params_file(node, tmp_path):
 def test_unknown_parameter_on_the_command_line_is_refused_with_the_known_names(node):
     t0 = time.monotonic()
     line = one_error_line(start(node, "-p", "no_such_param:=1"), "unknown parameter no_such_param;")
-    assert time.monotonic() - t0 < 60.0
+    assert time.monotonic() - t0 < 60.0       # the simulator refuses before it compiles its kernels
     known = line.split(" knows: ", 1)[1].split(", ")
     assert {STR_PARAM.get(node, "interface"), "use_sim_time"} <= set(known)
 
