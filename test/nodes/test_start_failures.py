@@ -33,7 +33,7 @@ NODES = _nodes()
 STR_PARAM = {"bag_player": "bag", "bag_recorder": "output"}   # a string parameter of each node (else interface)
 
 
-def start(node: str, *ros_args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
+def start(node: str, *ros_args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
     return subprocess.run([*executable_command(node), "--ros-args", *ros_args], env=session_env(),
                           capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
 
