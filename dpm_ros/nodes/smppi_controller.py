@@ -316,7 +316,12 @@ class SmppiControllerNode(Node):
             if verdict is not Verdict.REPEAT and all(math.isfinite(v) for v in state[1:]):
                 self.loop.on_state(ns, state)
             elif verdict is not Verdict.REPEAT:
+                self.core.fallbacks["non_finite_input"] += 1     # the loop keeps its plan shifted, then stops
+                n = self.core.fallbacks["non_finite_input"]
                 self.get_logger().warning("non-finite odometry ignored", throttle_duration_sec=5.0)
+                self._publish_diag(ns, f"non-finite odometry ignored: previous plan shifted, v_des ramping down "
+                                   f"after odom_timeout ({n} so far)", DiagnosticStatus.ERROR,
+                                   diagnostics.fallback_values(self.core.fallbacks))
             return
         if verdict is Verdict.REPEAT:                # a lockstep resend: the same answer, nothing recomputed
             if self._last is not None and ns == self._last[0]:

@@ -205,3 +205,16 @@ def test_controller_node_answers_any_non_finite_odometry_with_the_fallback(make)
         assert all(math.isfinite(x) for _, x in cmds)
 
     check()
+
+
+def test_controller_timer_mode_reports_non_finite_odometry_as_error(make):
+    node = make(SmppiControllerNode, **FAST, trigger="timer")
+    own, agg = [], []
+    node.pub_diag.publish = lambda m: own.extend(m.status)
+    node.pub_diag_all.publish = lambda m: agg.extend(m.status)
+    try:
+        node._on_odom(odom(100_000_000, vx=math.nan))
+        assert agg and agg[-1].level == DiagnosticStatus.ERROR and "(1 so far)" in agg[-1].message
+        assert values(agg[-1])["fallback_non_finite_input"] == "1" and own[-1].message == agg[-1].message
+    finally:
+        node.loop.close(wait=True)
