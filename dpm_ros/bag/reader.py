@@ -605,7 +605,7 @@ class BagReader:
         path = self.path
         if not path.exists():
             raise BagError(f"no bag at {path}: no such file or directory")
-        if path.is_file():
+        if not path.is_dir():  # a file: regular or not (a FIFO .mcap is refused by scan_file)
             if path.name == METADATA_FILE:
                 path = self.path = path.parent
             elif path.suffix == ".mcap":

@@ -10,6 +10,7 @@ manifest (name, maneuver, track, mu, seed per episode), gives a list of episodes
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -130,15 +131,33 @@ def bag_dirs(folder: str | Path) -> list[Path]:
     return found
 
 
+def read_campaign(folder: str | Path) -> dict:
+    """``folder/campaign.yaml`` as a dict ({} without one), read like bag metadata: a regular file
+    inside the folder, at most MAX_METADATA_BYTES, no YAML aliases; BagError in one line otherwise."""
+    from dpm_ros.bag.errors import BagError
+    from dpm_ros.bag.qos import _yaml_load as load_bag_yaml
+    from dpm_ros.limits import MAX_METADATA_BYTES
+    from dpm_ros.userfiles import read_regular
+
+    path = Path(folder) / "campaign.yaml"
+    if not os.path.lexists(path):
+        return {}
+    try:
+        doc = load_bag_yaml(read_regular(path, BagError, inside=Path(folder), max_bytes=MAX_METADATA_BYTES))
+    except yaml.YAMLError as err:
+        raise BagError(f"{path} is not valid YAML: {' '.join(str(err).split())[:200]}") from None
+    except OSError as err:
+        raise BagError(f"cannot read {path}: {err.strerror or err}") from None
+    return doc if isinstance(doc, dict) else {}
+
+
 def episodes_from_folder(folder: str | Path, progress: bool = False) -> list[Episode]:
     """Every bag below ``folder`` as an episode; metadata from ``campaign.yaml`` where present."""
     folder = Path(folder)
-    manifest = {}
-    renamed = None
-    if (folder / "campaign.yaml").is_file():
-        doc = yaml.safe_load((folder / "campaign.yaml").read_text()) or {}
-        manifest = {e["name"]: e for e in doc.get("episodes", []) if isinstance(e, dict) and "name" in e}
-        renamed = doc.get("topics") if isinstance(doc.get("topics"), dict) else None
+    doc = read_campaign(folder)
+    episodes = doc.get("episodes") if isinstance(doc.get("episodes"), list) else []
+    manifest = {e["name"]: e for e in episodes if isinstance(e, dict) and "name" in e}
+    renamed = doc.get("topics") if isinstance(doc.get("topics"), dict) else None
     dirs: Iterable[Path] = bag_dirs(folder)
     if progress:
         from tqdm import tqdm

@@ -200,3 +200,27 @@ def test_metadata_yaml_as_a_fifo_is_refused(tmp_path):
     os.mkfifo(bag / "metadata.yaml")
     with pytest.raises(BagError, match="FIFO"):
         BagReader(bag).open()
+
+
+def test_a_fifo_given_as_the_mcap_itself_is_refused(tmp_path):
+    os.mkfifo(tmp_path / "x.mcap")
+    hostile.assert_one_line_error(hostile.run_cli("bag", "info", str(tmp_path / "x.mcap")), "bag info",
+                                  "x.mcap is a FIFO")
+
+
+def test_campaign_yaml_is_read_like_bag_metadata(tmp_path):
+    from dpm_ros.data.from_bags import episodes_from_folder, read_campaign
+
+    folder = tmp_path / "runs"
+    hostile.copy_bag(folder / "000_zigzag_mu0.60")
+    (folder / "campaign.yaml").write_text("a: &a [1, 2, 3]\nb: [*a, *a, *a]\nepisodes: []\n")
+    with pytest.raises(BagError, match="aliases are not allowed"):
+        episodes_from_folder(folder)
+    (folder / "campaign.yaml").unlink()
+    os.mkfifo(folder / "campaign.yaml")
+    out = hostile.run_cli(*_train(folder, tmp_path / "cache", tmp_path)[:-2], "--cache-dir", "")
+    hostile.assert_one_line_error(out, "train", "campaign.yaml is a FIFO")
+    (folder / "campaign.yaml").unlink()
+    (folder / "campaign.yaml").write_text("episodes:\n- {name: 000_zigzag_mu0.60, mu: 0.6}\n")
+    assert read_campaign(folder)["episodes"][0]["mu"] == 0.6
+    assert episodes_from_folder(folder)[0].meta["mu"] == 0.6
