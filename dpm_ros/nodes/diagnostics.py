@@ -1,8 +1,8 @@
 """Diagnostics shared by the nodes: status levels for the core's fallback reasons, and ``/diagnostics``.
 
-Every node that reports its health publishes the same ``diagnostic_msgs/DiagnosticArray`` on its
-own topic (``controller/diagnostics``) and on ``/diagnostics``, the topic ``diagnostic_aggregator``
-and ``rqt_robot_monitor`` read.  The simulator's ``ground_truth/vehicle_status`` is ground truth,
+Every node that reports its health publishes a ``diagnostic_msgs/DiagnosticArray`` on
+``/diagnostics``, the topic ``diagnostic_aggregator`` and ``rqt_robot_monitor`` read (the controller
+also on its own ``controller/diagnostics``); a fallback in effect is WARN or ERROR.  The simulator's ``ground_truth/vehicle_status`` is ground truth,
 not health, and is not mirrored there (``msg_docs/diagnostics.md``).
 """
 
@@ -54,3 +54,27 @@ def status_array(ns: int, name: str, level: int, message: str, values: Iterable[
 def aggregate_publisher(node: Node):
     """The node's publisher on ``/diagnostics`` (absolute: not remapped by the interface file)."""
     return node.create_publisher(DiagnosticArray, TOPIC, QOS)
+
+
+class Reporter:
+    """One node's status on ``/diagnostics``: sent when the level or message changes (a fallback
+    starts or ends: at once) and otherwise at most every ``period_s`` wall seconds."""
+
+    def __init__(self, node: Node, name: str, period_s: float = 1.0) -> None:
+        import time
+
+        self._clock = time.monotonic
+        self.pub = aggregate_publisher(node)
+        self.name = name
+        self.period_s = float(period_s)
+        self._last: tuple[int, str] | None = None
+        self._sent_at = -float("inf")
+
+    def report(self, ns: int, level: int, message: str, values: Iterable[tuple[str, object]] = ()) -> bool:
+        """Publish if due; True when sent."""
+        now = self._clock()
+        if self._last == (level, message) and now - self._sent_at < self.period_s:
+            return False
+        self._last, self._sent_at = (level, message), now
+        self.pub.publish(status_array(ns, self.name, level, message, values))
+        return True

@@ -33,6 +33,7 @@ from dpm_ros.control.pi import PIGains, PISpeedController
 from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig, pi_stop_pedals
 from dpm_ros.control.staleness import STALE, StaleLatch
 from dpm_ros.nodes import common as c
+from dpm_ros.nodes import diagnostics
 from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
 from dpm_ros.stamps import StampBuffer, Verdict
 
@@ -126,6 +127,7 @@ class PIControllerNode(Node):
         self.stale = False
         self.io = c.NodeInterface(self, self.params["interface"])
         self.pub = self.io.pub(JointState, "pedal_cmd")
+        self.health = diagnostics.Reporter(self, f"{NODE_NAME}/speed")   # /diagnostics: the safe stop shows as WARN
         self.io.sub(Odometry, "odom", self._on_odom)
         self.io.sub(TwistStamped, "v_des", self._on_v_des)
         g = self.controller.gains
@@ -226,7 +228,10 @@ class PIControllerNode(Node):
         self._update_stale(ns, ref)
         if self.stale:
             self._answer(ns, *self._stale_pedals(ns, state))
+            self.health.report(ns, diagnostics.DiagnosticStatus.WARN, "v_des stale: safe stop at "
+                               f"{self.safe_stop.config.decel:g} m/s²", (("v_target", self.safe_stop.v_target),))
             return
+        self.health.report(ns, diagnostics.DiagnosticStatus.OK, "ok")
         if self.trigger == "v_des":
             if ns in self._pending_vdes:
                 self._compute(ns, self._pending_vdes.pop(ns))

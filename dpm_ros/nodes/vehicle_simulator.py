@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dpm_ros.nodes import common as c
+from dpm_ros.nodes import diagnostics
 from dpm_ros.stamps import Verdict
 from dpm_ros.nodes.common import (
     BOOL,
@@ -179,6 +180,7 @@ class VehicleSimulatorNode(Node):
             "pedals": io.sub(JointState, "pedal_cmd", self._on_pedals),
         }
         self.create_service(Trigger, c.SERVICE_RESET, self._on_reset)
+        self.health = diagnostics.Reporter(self, f"{NODE_NAME}/failsafe")  # /diagnostics: the car's failsafe
 
         # held commands: value, stamp of the message, sim time it arrived
         now = self.now_ns
@@ -344,6 +346,10 @@ class VehicleSimulatorNode(Node):
                     f"{what} {label} commands for {age * 1e-9:.2f} s (sim, command_timeout "
                     f"{self.command_timeout_ns * 1e-9:g} s): {action}")
         o = self.sim.observation
+        stale = [w for w in ("pedals", "steering") if self.stale[w]]
+        self.health.report(now, diagnostics.DiagnosticStatus.WARN if stale else diagnostics.DiagnosticStatus.OK,
+                           f"failsafe: stale {' and '.join(stale)}" if stale else "ok",
+                           (("stale_pedals", int(self.stale["pedals"])), ("stale_steering", int(self.stale["steering"]))))
         return self.failsafe.command((self.steer, self.throttle, self.brake), self.stale["steering"],
                                      self.stale["pedals"], o.vx, o.vy, o.r, o.ax, o.steer, 1.0 / self.rate_hz)
 

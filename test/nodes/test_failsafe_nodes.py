@@ -218,3 +218,38 @@ def test_controller_timer_mode_reports_non_finite_odometry_as_error(make):
         assert values(agg[-1])["fallback_non_finite_input"] == "1" and own[-1].message == agg[-1].message
     finally:
         node.loop.close(wait=True)
+
+
+def test_pi_and_simulator_report_their_failsafe_on_diagnostics(make):
+    """The PI's safe stop (v_des stale) and the simulator's failsafe show as WARN on /diagnostics;
+    OK again when commands are back (a change is sent at once, an unchanged status at most 1 Hz)."""
+    from dpm_ros.nodes.pi_controller import PIControllerNode
+    from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode
+
+    pi = make(PIControllerNode, v_des_timeout=0.5)
+    got = []
+    pi.health.pub.publish = lambda m: got.extend(m.status)
+    pi.pub.publish = lambda m: None
+    pi._on_odom(odom(0, vx=5.0))
+    pi._on_v_des(c.v_des_msg(0, 5.0))
+    for k in range(1, 8):
+        pi._on_odom(odom(k * 100_000_000, vx=5.0))
+    assert got[0].level == DiagnosticStatus.OK and pi.health.pub.topic_name == "/diagnostics"
+    assert got[-1].level == DiagnosticStatus.WARN and got[-1].message == "v_des stale: safe stop at 3 m/s²"
+    assert got[-1].name == "pi_controller/speed"
+
+    sim = make(VehicleSimulatorNode, start_v=5.0, publish_ground_truth=False)
+    seen = []
+    sim.health.pub.publish = lambda m: seen.extend(m.status)
+    sim._on_steering(c.steering_cmd_msg(sim.now_ns, 0.0))
+    sim._on_pedals(c.pedal_cmd_msg(sim.now_ns, 0.1, 0.0))
+    sim._step()
+    assert seen[-1].level == DiagnosticStatus.OK
+    for _ in range(7):                                    # no commands for 0.7 s (command_timeout 0.5)
+        sim._step()
+    assert seen[-1].level == DiagnosticStatus.WARN and seen[-1].message == "failsafe: stale pedals and steering"
+    assert values(seen[-1]) == {"stale_pedals": "1", "stale_steering": "1"}
+    sim._on_steering(c.steering_cmd_msg(sim.now_ns, 0.0))
+    sim._on_pedals(c.pedal_cmd_msg(sim.now_ns, 0.0, 0.2))
+    sim._step()
+    assert seen[-1].level == DiagnosticStatus.OK
