@@ -118,7 +118,7 @@ WAYS: dict[str, Way] = {
         Way("train", "70 simulated minutes: the plan only (a real, short collect is the validation line)",
             add=("--dry-run",), expect="70.0 simulated minutes"),
     "dpm-ros collect --validation --out bags/validation":
-        Way("train", "one episode of 6 s", add=("--minutes", "0.1", "--max-episodes", "1"),
+        Way("train", "one episode of 6 s", add=("--minutes", "0.2", "--max-episodes", "1"),
             makes=("bags/validation/campaign.yaml",)),
     "dpm-ros collect --out /tmp/plan --dry-run":
         Way("train", "into the test's folder", subs=(("/tmp/plan", "plan"),), expect="collect:"),
@@ -191,6 +191,7 @@ cdr_bytes, log_time_ns, publish_time_ns = _m.data, _m.log_time_ns, _m.publish_ti
 COMMANDS, PYTHON_BLOCKS = documented()
 RAN: set[tuple[str, str]] = set()
 GROUPS_RUN: set[str] = set()
+TIMES: dict[str, float] = {}                   # wall seconds per command run to its end (printed at the end)
 
 
 # ---- argv ------------------------------------------------------------------------------------------
@@ -257,12 +258,14 @@ def run_doc(cmd: DocCommand, cwd: Path) -> str:
     way = WAYS[cmd.text]
     env = _env(way)
     argv = _resolve(runtime_argv(cmd, way), cwd, env)
+    t0 = time.monotonic()
     try:
         res = subprocess.run(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, timeout=way.timeout, start_new_session=True)
     except subprocess.TimeoutExpired as err:
         out = err.output.decode(errors="replace") if isinstance(err.output, bytes) else (err.output or "")
         pytest.fail(f"{cmd} ran past {way.timeout:.0f} s:\n{out[-4000:]}")
+    TIMES[str(cmd)] = time.monotonic() - t0
     _check_output(cmd, way, res.returncode, res.stdout, cwd)
     return res.stdout
 
@@ -556,5 +559,6 @@ def test_every_covered_command_ran():
     if not wanted <= GROUPS_RUN:
         pytest.skip(f"groups {sorted(wanted - GROUPS_RUN)} did not run in this session (run the whole file)")
     never = [str(c) for c in COMMANDS if WAYS[c.text].run not in ("", "elsewhere") and (c.doc, c.text) not in RAN]
+    print("\n".join(f"{t:6.1f} s  {c}" for c, t in sorted(TIMES.items(), key=lambda kv: -kv[1])))
     never += [f"{s.doc}:{s.line}: python block" for s in PYTHON_BLOCKS if (s.doc, s.code.splitlines()[0]) not in RAN]
     assert not never, "assigned to a group that did not run them:\n" + "\n".join(never)
