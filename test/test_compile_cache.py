@@ -125,3 +125,18 @@ def test_second_process_loads_from_the_cache(tmp_path):
     assert outs[0]["path"] == outs[1]["path"]
     assert outs[0].get("fxgraph_cache_miss", 0) >= 1 and not outs[0].get("fxgraph_cache_hit")
     assert outs[1].get("fxgraph_cache_hit", 0) >= 1 and not outs[1].get("fxgraph_cache_miss"), outs
+
+
+def test_startup_bench_reads_the_node_lines():
+    """dpm-ros bench startup: the cache verdict is the first line's, not the later progress lines'."""
+    from dpm_ros.cli.bench_startup import note_line
+
+    out: dict = {}
+    lines = ["[INFO] [smppi_controller]: loading the compiled model step from the cache /c/x (compiled before) ...\n",
+             "[INFO] [smppi_controller]: still compiling the model step (15 s) ...\n",
+             "[INFO] [smppi_controller]: model step compiled: ready after 21.5 s\n"]
+    assert [note_line(out, line, 2.0 + i) for i, line in enumerate(lines)] == [False, False, True]
+    assert out["cache"] == "hit" and out["compile_from_s"] == 2.0
+    assert out["ready_s"] == 4.0 and out["node_compile_s"] == 21.5
+    with pytest.raises(RuntimeError, match="torch.compile failed"):
+        note_line({}, "[WARN] [smppi_controller]: torch.compile failed: running eager (slower)\n", 1.0)

@@ -17,6 +17,7 @@ import platform
 import queue
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -38,6 +39,23 @@ def add_parser(bsub: argparse._SubParsersAction) -> None:
                    help="compile cache to use (default: a new temporary one, so the first start is cold)")
     s.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     s.set_defaults(func=run_startup)
+
+
+def note_line(out: dict, line: str, now: float) -> bool:
+    """Take one line of the node's log into ``out``; True once it is the ready line."""
+    out.setdefault("log", []).append(line)
+    first = "cache" not in out          # not the later "still compiling the model step (15 s)" lines
+    if first and ("compiling the model step" in line or "loading the compiled model step" in line):
+        out["compile_from_s"] = round(now, 2)
+        out["cache"] = "hit" if "loading the compiled" in line else "miss"
+    if FAILED in line:
+        raise RuntimeError("torch.compile failed in the node:\n" + "".join(out["log"][-20:]))
+    m = READY.search(line)
+    if m:
+        out["ready_s"] = round(now, 2)
+        out["node_compile_s"] = float(m.group(1))
+        return True
+    return False
 
 
 def start_once(env: dict[str, str], model: str, timeout: float) -> dict:
@@ -65,17 +83,7 @@ def start_once(env: dict[str, str], model: str, timeout: float) -> dict:
                     raise RuntimeError(f"smppi_controller exited {proc.returncode} before ready:\n"
                                        + "".join(out["log"][-20:])) from None
                 continue
-            out["log"].append(line)
-            now = time.monotonic() - t0
-            if "compiling the model step" in line or "loading the compiled model step" in line:
-                out["compile_from_s"] = round(now, 2)
-                out["cache"] = "hit" if "loading the compiled" in line else "miss"
-            if FAILED in line:
-                raise RuntimeError("torch.compile failed in the node:\n" + "".join(out["log"][-20:]))
-            m = READY.search(line)
-            if m:
-                out["ready_s"] = round(now, 2)
-                out["node_compile_s"] = float(m.group(1))
+            if note_line(out, line, time.monotonic() - t0):
                 return out
     finally:
         if proc.poll() is None:
@@ -114,7 +122,7 @@ def run_startup(args: argparse.Namespace) -> int:
     res = {
         "what": "smppi_controller start to 'model step compiled: ready' (spawn to ready line), wall seconds",
         "model": args.model, "first_start_s": runs[0]["ready_s"],
-        "next_start_s": (sorted(nxt)[len(nxt) // 2] if nxt else None), "runs": runs,
+        "next_start_s": (round(statistics.median(nxt), 2) if nxt else None), "runs": runs,
         "torch": torch.__version__, "python": platform.python_version(), "cpus": os.cpu_count(),
         "machine": platform.machine(), "command": command_line(), "git": git_commit(),
     }
