@@ -133,3 +133,21 @@ def test_session_env_outside_a_test_session_honours_the_exported_domain(monkeypa
     monkeypatch.setenv("ROS_STATIC_PEERS", "10.0.0.9")
     env = graph_env.session_env()
     assert env["ROS_DOMAIN_ID"] == "61" and env["ROS_STATIC_PEERS"] == "10.0.0.9"
+
+
+@pytest.mark.parametrize(("env", "args", "line"), [
+    ({"ROS_DOMAIN_ID": "abc"}, (), "ROS_DOMAIN_ID='abc' is not a DDS domain id"),
+    ({}, ("--respawn-delay", "nan"), "respawn delay must be in [0, 3600] s"),
+    ({}, ("--respawn-max", "-1"), "respawn max_restarts must be an integer"),
+])
+def test_up_refuses_bad_dds_and_respawn_settings_in_one_line(tmp_path, env, args, line):
+    import subprocess
+
+    full = {k: v for k, v in os.environ.items() if k != graph_env._MARKER}
+    full.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **env)
+    res = subprocess.run([sys.executable, "-m", "dpm_ros.cli.main", "up", "--log-dir", str(tmp_path / "logs"), *args],
+                         env=full, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().splitlines() == [f"dpm-ros up: error: {res.stderr.split('error: ', 1)[1].strip()}"]
+    assert line in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "logs").exists()          # nothing started
