@@ -31,6 +31,8 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "risk_w2": (_R.w2, "w2 of the risk law", "rad/N"),
     "risk_w3": (_R.w3, "w3 of the risk law", ""),
     "risk_v_ref_rise": (0.2, "DPM-R: v_ref climbs back at most this fast (falls at once)", "m/s²"),
+    "fallback_decel": (3.0, "non-finite odometry, or none for odom_timeout (timer): steering held, v_des falls "
+                       "this fast (the safe stop through the PI)", "m/s²"),
     "track": ("circle", "track of the cost map (config/tracks name or YAML path)", ""),
     "samples": (1024, "K: sampled sequences per iteration", ""),
     "horizon": (_S.horizon, "T: steps of dt", ""),
@@ -147,7 +149,7 @@ def build_controller(v: dict[str, Any], track, model=None, device: str = "cpu", 
         model, _, _ = resolve_model(str(v["model"]), device)
     ctl = DrivingController(model, build_costs(v, track, device), smppi_config(v, device),
                             risk_law(v) if v["risk_aware"] else None, v_ref=float(v["v_ref"]),
-                            v_ref_rise=float(v["risk_v_ref_rise"]))
+                            v_ref_rise=float(v["risk_v_ref_rise"]), fallback_decel=float(v["fallback_decel"]))
     if v["compile"] and compile_now:
         ctl.enable_compile()
     return ctl

@@ -55,6 +55,7 @@ _RANGES: dict[str, dict[str, Any]] = {
     "v_ref": {"lo": 0.0, "hi": 40.0, "lo_open": True}, "risk_v_min": {"lo": 0.0, "hi": 40.0},
     "risk_w1": {"lo": 0.0, "lo_open": True, "hi": 100.0}, "risk_w2": {"lo": 0.0, "lo_open": True, "hi": 1.0},
     "risk_w3": {"lo": 0.0, "lo_open": True, "hi": 1e6}, "risk_v_ref_rise": {"lo": 0.0, "lo_open": True, "hi": 100.0},
+    "fallback_decel": {"lo": 0.0, "lo_open": True, "hi": 15.0},
     "samples": {"lo": 1, "hi": 65536}, "horizon": {"lo": 1, "hi": 200},
     "temperature": {"lo": 0.0, "lo_open": True, "hi": 1e9},
     "noise_steer_rate": {"lo": 0.0, "lo_open": True, "hi": 10.0}, "noise_accel": {"lo": 0.0, "lo_open": True, "hi": 50.0},
@@ -259,6 +260,9 @@ class SmppiControllerNode(Node):
                 self.core.risk = risk_law(self.values)
             self.core.v_ref_fixed = float(self.values["v_ref"])
             self.core.v_ref_rise = float(self.values["risk_v_ref_rise"])
+            self.core.fallback_decel = float(self.values["fallback_decel"])
+            if self.loop is not None:
+                self.loop.stop_step = self.core.fallback_decel * self.core.smppi.config.dt
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     def _on_risk(self, msg: Vector3Stamped) -> None:

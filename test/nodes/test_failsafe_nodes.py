@@ -253,3 +253,18 @@ def test_pi_and_simulator_report_their_failsafe_on_diagnostics(make):
     sim._on_pedals(c.pedal_cmd_msg(sim.now_ns, 0.0, 0.2))
     sim._step()
     assert seen[-1].level == DiagnosticStatus.OK
+
+
+def test_controller_fallback_decel_is_a_parameter(make):
+    from rclpy.parameter import Parameter
+
+    node = make(SmppiControllerNode, **FAST, fallback_decel=2.0)
+    cmds, _, _ = capture(node)
+    node._on_odom(odom(100_000_000))
+    v = cmds[-1][1]
+    node._on_odom(odom(200_000_000, vx=math.nan))
+    assert cmds[-1][1] == pytest.approx(max(0.0, v - 2.0 * 0.1))
+    assert node.set_parameters([Parameter("fallback_decel", value=1.0)])[0].successful
+    node._on_odom(odom(300_000_000, vx=math.nan))
+    assert cmds[-1][1] == pytest.approx(max(0.0, v - 0.3))
+    assert not node.set_parameters([Parameter("fallback_decel", value=0.0)])[0].successful
