@@ -36,6 +36,7 @@ class GraphStopped(KeyboardInterrupt):
 class StopSignals:
     """SIGINT, SIGTERM and SIGHUP raise :class:`GraphStopped` once (later ones during the stop are
     only counted), also when the process was started with SIGINT ignored (``cmd &`` in a script).
+    A SIGHUP that is ignored at start stays ignored: that is what ``nohup`` asks for.
 
     Installed only on the main thread (elsewhere Python cannot install handlers: a no-op)."""
 
@@ -52,6 +53,8 @@ class StopSignals:
         if threading.current_thread() is not threading.main_thread():
             return self
         for sig in STOP_SIGNALS:
+            if sig == signal.SIGHUP and signal.getsignal(sig) == signal.SIG_IGN:
+                continue                                   # nohup
             self._previous[sig] = signal.signal(sig, self)
         return self
 

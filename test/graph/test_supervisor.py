@@ -101,6 +101,20 @@ def test_stop_signals_raise_once_even_when_sigint_was_ignored():
         signal.signal(signal.SIGINT, saved)
 
 
+def test_stop_signals_leave_an_ignored_sighup_alone():
+    """``nohup dpm-ros up &``: hanging up the terminal must not stop the graph."""
+    saved = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        stops = StopSignals().install()
+        try:
+            assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is stops
+        finally:
+            stops.restore()
+    finally:
+        signal.signal(signal.SIGHUP, saved)
+
+
 def test_user_env_keeps_exported_dds_settings():
     base = {"ROS_DOMAIN_ID": "61", "ROS_STATIC_PEERS": "192.168.1.7", "PATH": "/bin"}
     env = graph_env.user_ros_env(base)
