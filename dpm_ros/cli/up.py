@@ -16,14 +16,14 @@ exported a free local domain is picked.  What is used is printed at start, so ot
 (``ros2 topic echo``, Foxglove's bridge, your simulator) can join it.
 
 Supervision: the simulator starts once the controller itself reports ready (its latched
-``controller/status``, after compiling).  SIGINT, SIGTERM or SIGHUP (also with SIGINT ignored, as
+``controller/status``, after compiling). SIGINT, SIGTERM or SIGHUP (also with SIGINT ignored, as
 ``dpm-ros up &`` in a script; under ``nohup`` SIGHUP stays ignored) stop every node: SIGINT to
-each, SIGKILL after 30 s; and each node gets SIGTERM if ``up`` itself is killed.  A node that dies is reported by name and exit code or
-signal; its commands stop, so the simulator's command timeout brakes the car, and the node is
-respawned per ``respawn`` in up.yaml (default: PI, estimator, controller, 3 times each, after 1 s;
-``--no-respawn``, ``--respawn-max``, ``--respawn-delay``); the loop resumes when its outputs come
-back.  A death past the limit, or of a node that is not respawned (simulator, recorder), stops the
-graph with exit status 1.
+each, SIGKILL after 30 s; and each node gets SIGTERM if ``up`` itself is killed. A node that dies
+is reported by name and exit code or signal; its commands stop, so the simulator's command timeout
+brakes the car, and the node is respawned per ``respawn`` in up.yaml (default: PI, estimator,
+controller, 3 times each, after 1 s; ``--no-respawn``, ``--respawn-max``, ``--respawn-delay``); the
+loop resumes when its outputs come back. A death past the limit, or of a node that is not respawned
+(simulator, recorder), stops the graph with exit status 1.
 """
 
 from __future__ import annotations
