@@ -27,6 +27,7 @@ class RosParamArgs:
     files: list[str] = field(default_factory=list)
     cli_names: set[str] = field(default_factory=set)
     rules: list[tuple[str, str]] = field(default_factory=list)      # (flag, rule) of every -p and -r
+    dangling: str | None = None                                      # a flag at the end that needs a value
 
 
 def ros_param_args(argv: Sequence[str]) -> RosParamArgs:
@@ -44,6 +45,8 @@ def ros_param_args(argv: Sequence[str]) -> RosParamArgs:
             pass
         elif a == "--":
             inside = False
+        elif nxt is None and a in ("--params-file", "-p", "--param", *_VALUE_FLAGS):
+            out.dangling = a
         elif a == "--params-file" and nxt is not None:
             out.files.append(nxt)
             i += 1
@@ -86,6 +89,8 @@ def rule_error(flag: str, rule: str) -> str | None:
 def ros_args_error(argv: Sequence[str]) -> str | None:
     """The first reason rcl could not use the ROS arguments in ``argv``: a params file or a rule."""
     args = ros_param_args(argv)
+    if args.dangling:
+        return f"{args.dangling} needs a value after it"
     for path in args.files:
         reason = params_file_error(path)
         if reason:

@@ -55,6 +55,7 @@ def test_rules_rcl_would_refuse():
     assert "from:=to" in rule_error("-r", "foo")
     assert ros_args_error(["n", "--ros-args", "-p", "kp:=1"]) is None
     assert "no value" in ros_args_error(["n", "--ros-args", "-p", "kp:="])
+    assert ros_args_error(["n", "--ros-args", "--params-file"]) == "--params-file needs a value after it"
 
 
 def test_node_fqn_follows_remaps():

@@ -988,7 +988,11 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
     Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Refused
     parameters and configuration errors are logged and give 2.
     """
-    rc = _run_node(node_cls, args, usage, prepare, hard_stop_s)
+    global _ARGV
+    try:
+        rc = _run_node(node_cls, args, usage, prepare, hard_stop_s)
+    finally:
+        _ARGV = None                       # an in-process caller's next node reads its own argv
     if skip_finalization is not None and skip_finalization():
         sys.stdout.flush()
         sys.stderr.flush()
