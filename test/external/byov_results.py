@@ -88,14 +88,17 @@ def main(argv: list[str] | None = None) -> int:
     cal = (root / "models" / "my_car" / "dpm.calibration.yaml").read_text()
     args.out.mkdir(parents=True, exist_ok=True)
     doc = {"command": command_line(sys.argv[1:] if argv is None else argv, prog=f"python {Path(__file__).name}"),
-           "git": git_commit(), "circle_radius_m": radius, "v_max_mps": v_max, "drives": rows}
+           "git": git_commit(), "circle_radius_m": radius, "v_max_mps": v_max,
+           "load_average_at_end": [round(v, 1) for v in os.getloadavg()], "cpus": os.cpu_count(), "drives": rows}
     (args.out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
     (args.out / "calibration.yaml").write_text(cal)
     lines = ["# Bring your own vehicle on the independent toy simulator", "",
              "The README's \"Bring your own vehicle\" block run against `test/external/toy_simulator.py` "
              "(collect dry μ 1.0 and wet μ "
              f"{args.wet_mu:g} → train → calibrate → DPM-R on the circle, R = {radius:g} m).", "",
-             f"Command: `{doc['command']}` at `{doc['git']}`.", "",
+             f"Command: `{doc['command']}` at `{doc['git']}`; load average at the end "
+             f"{doc['load_average_at_end']} on {doc['cpus']} CPUs (the controller runs on wall time: a loaded "
+             "machine overruns more periods).", "",
              "| μ | mean speed [m/s] | min(v_max, √(μgR)) [m/s] | share | laps | left lane | RMSE [m] | deadline misses |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
