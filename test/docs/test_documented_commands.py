@@ -89,7 +89,8 @@ WAYS: dict[str, Way] = {
     "dpm-ros demo":
         Way("simple", "one lap, K 32, torch.compile off (minutes here); exit 1 is the documented 'laps not completed'",
             add=("--laps", "1", "--samples", "32"), env=(("TORCH_COMPILE_DISABLE", "1"),), ok=(0, 1),
-            expect="laps completed:", makes=("runs/demo/drive.csv", "runs/demo/trajectory.png", "runs/demo/bag/metadata.yaml")),
+            expect="laps completed:", makes=("runs/demo/drive.csv", "runs/demo/trajectory.png", "runs/demo/bag/metadata.yaml"),
+            timeout=480.0),
     "dpm-ros experiment circular --in-process":
         Way("simple", "DPM-R at μ 0.5 only; " + WHY_FAST, add=("--controllers", "dpmr", "--mu", "0.5", "--laps", "1", *FAST_SET),
             makes=("results/circular/results.json", "results/circular/README.md")),
@@ -259,15 +260,23 @@ def run_doc(cmd: DocCommand, cwd: Path) -> str:
     env = _env(way)
     argv = _resolve(runtime_argv(cmd, way), cwd, env)
     t0 = time.monotonic()
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        res = subprocess.run(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True, timeout=way.timeout, start_new_session=True)
-    except subprocess.TimeoutExpired as err:
-        out = err.output.decode(errors="replace") if isinstance(err.output, bytes) else (err.output or "")
-        pytest.fail(f"{cmd} ran past {way.timeout:.0f} s:\n{out[-4000:]}")
+        out, _ = proc.communicate(timeout=way.timeout)
+    except subprocess.TimeoutExpired:
+        # Ctrl-C first: dpm-ros stops the nodes it started (their own process groups), so none is left
+        # running on this session's domain to answer the next command's graph
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=45)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+        pytest.fail(f"{cmd} ran past {way.timeout:.0f} s (then stopped with SIGINT):\n{out[-4000:]}")
     TIMES[str(cmd)] = time.monotonic() - t0
-    _check_output(cmd, way, res.returncode, res.stdout, cwd)
-    return res.stdout
+    _check_output(cmd, way, proc.returncode, out, cwd)
+    return out
 
 
 class Background:
