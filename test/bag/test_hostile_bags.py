@@ -224,3 +224,22 @@ def test_campaign_yaml_is_read_like_bag_metadata(tmp_path):
     (folder / "campaign.yaml").write_text("episodes:\n- {name: 000_zigzag_mu0.60, mu: 0.6}\n")
     assert read_campaign(folder)["episodes"][0]["mu"] == 0.6
     assert episodes_from_folder(folder)[0].meta["mu"] == 0.6
+
+
+def test_the_docs_state_the_limits_the_code_has():
+    from dpm_ros import limits
+
+    def size(n: int) -> str:
+        return f"{n >> 20} MiB" if n >= 1 << 20 else f"{n >> 10} KiB"
+
+    bags_md = (hostile.ROOT / "msg_docs" / "bags.md").read_text()
+    for name, text in (("MAX_CHUNK_UNCOMPRESSED", size(limits.MAX_CHUNK_UNCOMPRESSED)),
+                       ("MAX_COMPRESSION_RATIO", f"{limits.MAX_COMPRESSION_RATIO} : 1"),
+                       ("RATIO_FLOOR_BYTES", size(limits.RATIO_FLOOR_BYTES)),
+                       ("MAX_EMPTY_RECORDS", str(limits.MAX_EMPTY_RECORDS)),
+                       ("MAX_METADATA_BYTES", size(limits.MAX_METADATA_BYTES))):
+        assert f"`{name}` = {text}" in bags_md, name
+    readme = " ".join((hostile.ROOT / "README.md").read_text().split())
+    assert f"at most {size(limits.MAX_MODEL_FILE_BYTES)}" in readme
+    assert (f"`history` 1…{limits.MAX_HISTORY}, 1…{limits.MAX_HIDDEN_LAYERS} hidden layers of "
+            f"1…{limits.MAX_HIDDEN_WIDTH} units, `substeps` 1…{limits.MAX_SUBSTEPS}") in readme
