@@ -424,7 +424,11 @@ def test_the_extractor():
 
 
 # ---- the groups ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("cmd", _group("simple"), ids=lambda c: f"{c.doc}:{c.line}")
+def _slug(c: DocCommand) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in f"{Path(c.doc).stem} {c.text}")[:90]
+
+
+@pytest.mark.parametrize("cmd", _group("simple"), ids=_slug)
 def test_simple(cmd, workdirs):
     run_doc(cmd, workdirs(cmd.doc))
     GROUPS_RUN.add("simple")
