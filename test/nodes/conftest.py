@@ -36,11 +36,11 @@ class NodeProcess:
         import sys
         import time
 
-        from dpm_ros.graph.env import isolated_ros_env
+        from dpm_ros.graph.env import session_env
 
         self.err_path = err_path
         with open(err_path, "w") as err:
-            self.proc = subprocess.Popen([sys.executable, *argv], env=isolated_ros_env(), stdout=subprocess.DEVNULL,
+            self.proc = subprocess.Popen([sys.executable, *argv], env=session_env(), stdout=subprocess.DEVNULL,
                                          stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
         deadline = time.monotonic() + timeout
         while ready not in self.text():
