@@ -80,6 +80,11 @@ WAYS: dict[str, Way] = {
         Way("simple", WHY_BENCH, subs=(("--K 256,1024,2048", "--K 16"),), add=BENCH_SMALL, makes=("bench_ctrl.json",)),
     "dpm-ros bench controller --json ctrl.json":
         Way("simple", WHY_BENCH, add=("--K", "16", *BENCH_SMALL), makes=("ctrl.json",)),
+    "dpm-ros bench startup --json results/bench/startup.json":
+        Way("simple", "torch.compile disabled (the real first compile takes minutes here): two node starts, the "
+            "second finds the first's cache marker", add=("--next-starts", "1"),
+            env=(("TORCH_COMPILE_DISABLE", "1"),), expect="cache hit", makes=("results/bench/startup.json",),
+            timeout=300.0),
     "dpm-ros up":
         Way("simple", "lockstep, 2 s simulated, fast controller settings (realtime until Ctrl-C otherwise)",
             add=("--mode", "lockstep", "--duration", "2", *FAST_UP), expect="up: exit codes"),
