@@ -985,8 +985,10 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
     SIGINT/SIGTERM end the spin loop (within ``SPIN_POLL_S``), then the node is destroyed and
     rclpy shut down: exit status 0, no traceback; a stop that hangs ends ``hard_stop_s`` after the
     signal (see :class:`_StopRequest`).  A node that sets ``self.finished`` (an rclpy
-    Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Refused
-    parameters and configuration errors are logged and give 2.
+    Future) stops when it completes and exits with ``self.exit_code`` (default 0).  Every start
+    failure — bad ROS arguments or params file, an unknown parameter name, a refused value, a
+    configuration or model file the node cannot use, an exception in ``prepare`` or the constructor
+    — is one ERROR line with the reason and exit status 2, never a traceback (msg_docs/README.md).
     """
     global _ARGV
     try:
@@ -1005,19 +1007,19 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
     import rclpy
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _impl
-    RCLError = _impl.RCLError
+    from rclpy.impl.implementation_singleton import rclpy_implementation
     from rclpy.logging import get_logger
     from rclpy.signals import SignalHandlerOptions
 
+    from dpm_ros.param_sources import ros_args_error
+
     global _ARGV
+    RCLError = rclpy_implementation.RCLError
     argv = list(sys.argv if args is None else args)
     if wants_help(argv):
         print(usage.strip() or f"usage: {argv[0] if argv else 'node'} [--ros-args ...]")
         return 0
     name = getattr(node_cls, "NODE_NAME", getattr(node_cls, "__name__", "node"))
-    from dpm_ros.param_sources import ros_args_error
-
     reason = ros_args_error(argv) or _early_unknown(node_cls, argv, name)
     if reason:                             # a missing params file, a bad -p rule, a typo: one line, at once
         get_logger(name).error(f"cannot start: {reason}")
