@@ -259,10 +259,14 @@ def _check_output(cmd: DocCommand, way: Way, rc: int | None, out: str, cwd: Path
     RAN.add((cmd.doc, cmd.text))
 
 
-def run_doc(cmd: DocCommand, cwd: Path) -> str:
-    """Run one documented command to its end; returns its output (stdout and stderr)."""
+def run_doc(cmd: DocCommand, cwd: Path, domain: int | None = None) -> str:
+    """Run one documented command to its end; returns its output (stdout and stderr).
+
+    ``domain``: a ROS_DOMAIN_ID of its own (still LOCALHOST), for commands run side by side."""
     way = WAYS[cmd.text]
     env = _env(way)
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = env["DPM_ROS_ISOLATED_DOMAIN"] = str(domain)
     argv = _resolve(runtime_argv(cmd, way), cwd, env)
     t0 = time.monotonic()
     proc = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -433,9 +437,48 @@ def _slug(c: DocCommand) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in f"{Path(c.doc).stem} {c.text}")[:90]
 
 
+#: simple commands run two at a time (two cores), each in a folder and on a DDS domain of its own
+SIMPLE_JOBS = 2
+
+
+@pytest.fixture(scope="module")
+def simple_runs(request, tmp_path_factory):
+    """The selected simple commands, started in a pool at the first one's test; their futures by command."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from dpm_ros.graph.env import pick_domain_id
+
+    selected = [item.callspec.params["cmd"] for item in request.session.items
+                if getattr(item, "originalname", "") == "test_simple" and item.module is request.module]
+    base = tmp_path_factory.mktemp("simple")
+    own = int(os.environ["ROS_DOMAIN_ID"])
+    domains = []
+    for k in range(SIMPLE_JOBS):
+        d = pick_domain_id(seed=own + 1 + 7 * k)
+        while d == own or d in domains:
+            d = pick_domain_id(seed=d + 1)
+        domains.append(d)
+    free = list(domains)
+
+    def job(c: DocCommand) -> str:
+        domain = free.pop()
+        try:
+            cwd = base / _slug(c)
+            cwd.mkdir()
+            (cwd / "config").symlink_to(ROOT / "config")
+            return run_doc(c, cwd, domain=domain)
+        finally:
+            free.append(domain)
+
+    pool = ThreadPoolExecutor(max_workers=SIMPLE_JOBS)
+    futures = {(c.doc, c.text): pool.submit(job, c) for c in selected}
+    yield futures
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
 @pytest.mark.parametrize("cmd", _group("simple"), ids=_slug)
-def test_simple(cmd, workdirs):
-    run_doc(cmd, workdirs(cmd.doc))
+def test_simple(cmd, simple_runs):
+    simple_runs[(cmd.doc, cmd.text)].result()
     GROUPS_RUN.add("simple")
 
 
