@@ -229,9 +229,10 @@ class PIControllerNode(Node):
         if self.stale:
             self._answer(ns, *self._stale_pedals(ns, state))
             self.health.report(ns, diagnostics.DiagnosticStatus.WARN, "v_des stale: safe stop at "
-                               f"{self.safe_stop.config.decel:g} m/s²", (("v_target", self.safe_stop.v_target),))
+                               f"{self.safe_stop.config.decel:g} m/s²", (("v_target", self.safe_stop.v_target),
+                                                                 ("stale_episodes", self.latch.episodes)))
             return
-        self.health.report(ns, diagnostics.DiagnosticStatus.OK, "ok")
+        self.health.report(ns, diagnostics.DiagnosticStatus.OK, "ok", (("stale_episodes", self.latch.episodes),))
         if self.trigger == "v_des":
             if ns in self._pending_vdes:
                 self._compute(ns, self._pending_vdes.pop(ns))

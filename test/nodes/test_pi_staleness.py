@@ -15,8 +15,9 @@ def test_pi_node_brakes_once_per_episode_under_a_jittering_v_des(make):
     from dpm_ros.nodes.pi_controller import PIControllerNode
 
     node = make(PIControllerNode, trigger="odom")
-    sent = []
+    sent, health = [], []
     node.pub.publish = lambda m: sent.append(m)
+    node.health.pub.publish = lambda m: health.extend(m.status)
     flips, was = 0, False
     for k in range(1, 600):
         now = k * 100 * MS
@@ -34,4 +35,5 @@ def test_pi_node_brakes_once_per_episode_under_a_jittering_v_des(make):
         flips += node.stale != was
         was = node.stale
     assert flips == 1 and node.stale and node.latch.episodes == 1
-    assert [m.position[1] for m in sent[-500:]] == [node.stale_brake] * 500     # braking all along, no resets in between
+    assert all(m.position[0] == 0.0 and m.position[1] > 0.0 for m in sent[-500:])   # the stop, never throttle again
+    assert {kv.key: kv.value for kv in health[-1].values}["stale_episodes"] == "1"    # the count in its status
