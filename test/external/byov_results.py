@@ -9,6 +9,9 @@ the car left the lane.  Deterministic seeds (campaign seed 0, training seed 0); 
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=16 .venv/bin/python test/external/byov_results.py \
         --out results/external --minutes 10 --epochs 300 --duration 120 --drive-mu 1.0,0.4
+
+``--samples`` is substituted into the README's ``samples=1024``, so it may carry more ``--set``s
+(e.g. ``"256 --set smppi_controller.compile=false"`` where compiling takes longer than up's 300 s).
 """
 
 from __future__ import annotations
@@ -33,6 +36,18 @@ def _helpers():
     return mod
 
 
+def _done(argv: list[str]) -> bool:
+    """Has this README step's output been written already (``--resume``)?"""
+    if argv[0] == "collect":
+        return (Path(argv[argv.index("--out") + 1]) / "campaign.yaml").is_file()
+    if argv[0] == "train":
+        return Path(argv[argv.index("--out") + 1]).is_file()
+    if argv[0] == "calibrate":
+        m = Path(argv[argv.index("--model") + 1])
+        return m.with_name(m.stem + ".calibration.yaml").is_file()
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, required=True)
@@ -43,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wet-mu", type=float, default=0.4, help="μ of the second recorded surface")
     ap.add_argument("--drive-mu", default="1.0,0.4", help="μ of the drives")
     ap.add_argument("--work", type=Path, default=None, help="work folder (default: a new temporary one)")
+    ap.add_argument("--resume", action="store_true",
+                    help="skip the collect / train / calibrate steps whose outputs exist in --work (drives always run)")
     args = ap.parse_args(argv)
     h = _helpers()
     from dpm_ros.graph.processes import NodeGraph
@@ -59,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     with NodeGraph(env=h.ROS_ENV, log_dir=root / "toy_logs") as graph:
         for cmd in h.readme_commands():
             argv_ = h.localize(cmd, root, iface, args.minutes, args.duration, args.epochs, args.samples)
+            if args.resume and _done(argv_):
+                print(f"byov_results: {argv_[0]} done before in {root}; skipped (--resume)")
+                continue
             if argv_[0] == "collect":
                 surface = argv_[argv_.index("--surface") + 1]
                 toy = graph.start(h.TOY, label=f"toy_{surface}",

@@ -101,9 +101,10 @@ def run_up_with_toy(argv: list[str], root: Path, graph, start_pose, mu: float = 
             assert time.monotonic() < deadline, out.read_text()[-3000:]
             time.sleep(0.5)
         x, y, yaw = start_pose
-        graph.start(TOY, label="toy_drive", params=toy_params(time_factor=1.0, mu=mu,
-                                                              x0=float(x), y0=float(y), yaw0=float(yaw)))
+        toy = graph.start(TOY, label="toy_drive", params=toy_params(time_factor=1.0, mu=mu,
+                                                                    x0=float(x), y0=float(y), yaw0=float(yaw)))
         proc.wait(timeout=200)
+        toy.stop(timeout=10.0)          # the next drive gets a toy of its own (one odometry source)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, 2)
