@@ -169,7 +169,7 @@ def run_play(args: argparse.Namespace) -> int:
 
     from dpm_ros.nodes import bag_player
     from dpm_ros.nodes.bag_recorder import excluded, message_class
-    from dpm_ros.nodes.common import NodeConfigError
+    from dpm_ros.nodes.errors import NodeConfigError
 
     selected = [t for name, t in sorted(topics.items()) if (not args.topics or name in args.topics)
                 and not excluded(name, args.exclude) and t.message_count]

@@ -60,8 +60,8 @@ class DriverState(NamedTuple):
 def yaw_through_quaternion(yaw: float) -> float:
     """The yaw a node reads back from ``/vehicle/odom``: yaw -> quaternion -> yaw.
 
-    Exactly the arithmetic of :func:`dpm_ros.nodes.common.yaw_to_quaternion` followed by
-    :func:`dpm_ros.nodes.common.quaternion_to_yaw` (a few ulp from ``yaw``), so an in-process run
+    Exactly the arithmetic of :func:`dpm_ros.nodes.messages.yaw_to_quaternion` followed by
+    :func:`dpm_ros.nodes.messages.quaternion_to_yaw` (a few ulp from ``yaw``), so an in-process run
     feeds its driver the very floats the graph's driver node gets.
     """
     half = 0.5 * yaw

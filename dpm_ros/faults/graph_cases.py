@@ -49,10 +49,10 @@ def _profile(folder: Path, points: Sequence[tuple[float, float, float]], name: s
 def _odom_msg(ns: int, x: float = 0.0, vx: float = SPEED, vy: float = 0.0, r: float = 0.0):
     from nav_msgs.msg import Odometry
 
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.messages import ns_to_stamp
 
     msg = Odometry()
-    msg.header.stamp = c.ns_to_stamp(ns)
+    msg.header.stamp = ns_to_stamp(ns)
     msg.header.frame_id, msg.child_frame_id = "map", "base_link"
     msg.pose.pose.position.x = x
     msg.pose.pose.orientation.w = 1.0
@@ -92,7 +92,7 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
     from dpm_ros.graph.env import environment
     from dpm_ros.graph.monitor import GraphMonitor, unique_by_stamp
     from dpm_ros.graph.processes import NodeGraph
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.topics import STATE_QOS, TOPIC_ODOM
 
     duration = 30.0
     profile = _profile(work, [(0.0, 0.0, SPEED), (duration, 0.0, SPEED)])
@@ -100,7 +100,7 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
     t0 = time.monotonic()
     with environment(env), GraphMonitor(topics=("odom",)) as mon, \
             NodeGraph(env=env, log_dir=work / "logs") as graph, _Watch(graph) as watch:
-        inject = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
+        inject = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
         rec = graph.start("bag_recorder", params_files=[_config("bag_recorder.yaml")],
                           params={"output": str(bag), "topics": list(RECORDED), "discovery_period": 0.1})
         pi = graph.start("pi_controller", params_files=[_config("pi_controller.yaml")])
@@ -143,17 +143,19 @@ class StandInSimulator:
     """This process as a lockstep simulator: /clock + odometry, waits for both answers, re-sends."""
 
     def __init__(self, mon) -> None:
-        from dpm_ros.nodes import common as c
         from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+
+        from dpm_ros.nodes.topics import CLOCK_QOS, STATE_QOS, TOPIC_CLOCK, TOPIC_ODOM
 
         self.mon = mon
-        self.pub_odom = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
-        self.pub_clock = mon.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS)
+        self.pub_odom = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
+        self.pub_clock = mon.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
 
     def send(self, ns: int, **state) -> None:
-        from dpm_ros.nodes import common as c
+        from dpm_ros.nodes.messages import clock_msg
 
-        self.pub_clock.publish(c.clock_msg(ns))
+        self.pub_clock.publish(clock_msg(ns))
         self.pub_odom.publish(_odom_msg(ns, x=ns * 1e-9 * SPEED, **state))
 
     def answered(self, ns: int, after: float) -> bool:
@@ -316,13 +318,13 @@ def foreign_publisher(work: Path, env: Mapping[str, str]) -> FaultResult:
 
     from dpm_ros.graph.env import environment
     from dpm_ros.graph.monitor import GraphMonitor
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.topics import STATE_QOS, TOPIC_STEERING, TOPIC_V_DES
 
     t0 = time.monotonic()
     cfg = write_up_config(work, controller_params={"samples": 0, "compile": False})
     with environment(env), GraphMonitor(topics=()) as mon:
-        pubs = [mon.create_publisher(JointState, c.TOPIC_STEERING, c.STATE_QOS),
-                mon.create_publisher(TwistStamped, c.TOPIC_V_DES, c.STATE_QOS)]
+        pubs = [mon.create_publisher(JointState, TOPIC_STEERING, STATE_QOS),
+                mon.create_publisher(TwistStamped, TOPIC_V_DES, STATE_QOS)]
         up = UpProcess(work, cfg, env=_up_env(env))
         try:
             deadline = time.monotonic() + 240.0
@@ -378,13 +380,13 @@ def non_finite_odometry(work: Path, env: Mapping[str, str]) -> FaultResult:
     from dpm_ros.graph.env import environment
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.topics import TOPIC_CTRL_DIAG
 
     t0 = time.monotonic()
     diags: list[tuple[str, int, str]] = []
     with environment(env), GraphMonitor(topics=("steering_cmd", "pedal_cmd", "v_des")) as mon, \
             NodeGraph(env=env, log_dir=work / "logs") as graph, _Watch(graph) as watch:
-        for topic in (c.TOPIC_CTRL_DIAG, "/diagnostics"):
+        for topic in (TOPIC_CTRL_DIAG, "/diagnostics"):
             mon.create_subscription(DiagnosticArray, topic, lambda m, t=topic: diags.extend(
                 (t, int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level), s.message)
                 for s in m.status), 10)
@@ -406,7 +408,7 @@ def non_finite_odometry(work: Path, env: Mapping[str, str]) -> FaultResult:
         all(math.isfinite(r.steer) for r in steer)
     error_on = {t for t, level, _ in diags if level >= 2}
     ok = (all(b is not None for b in bad) and all(g is not None for g in good) and finite
-          and {c.TOPIC_CTRL_DIAG, "/diagnostics"} <= error_on
+          and {TOPIC_CTRL_DIAG, "/diagnostics"} <= error_on
           and all(rc == 0 for rc in rcs.values()) and not _tracebacks(logs))
     msgs = sorted({m for _, level, m in diags if level >= 2})[:2]
     observed = (f"{sum(b is not None for b in bad)}/4 non-finite states answered, commands finite {finite}; "

@@ -27,7 +27,33 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.lifecycle import make_executor
+from dpm_ros.nodes.messages import (
+    JOINT_BRAKE,
+    JOINT_STEERING,
+    JOINT_THROTTLE,
+    actuators_from_msg,
+    stamp_to_ns,
+    state_from_odometry,
+    status_dict,
+)
+from dpm_ros.nodes.topics import (
+    CLOCK_QOS,
+    STATE_QOS,
+    TOPIC_ACTUATORS,
+    TOPIC_CLOCK,
+    TOPIC_EST_STIFFNESS,
+    TOPIC_GT_FRONT_WRENCH,
+    TOPIC_GT_REAR_WRENCH,
+    TOPIC_GT_SLIP,
+    TOPIC_GT_STATUS,
+    TOPIC_GT_WHEELS,
+    TOPIC_ODOM,
+    TOPIC_PEDALS,
+    TOPIC_STEERING,
+    TOPIC_V_DES,
+    qos_profile,
+)
 
 
 class OdomRecord(NamedTuple):
@@ -114,18 +140,18 @@ class ClockRecord(NamedTuple):
 
 #: Topic keys accepted by ``GraphMonitor(topics=...)``.
 TOPICS: dict[str, tuple[str, type]] = {
-    "odom": (c.TOPIC_ODOM, Odometry),
-    "pedal_cmd": (c.TOPIC_PEDALS, JointState),
-    "steering_cmd": (c.TOPIC_STEERING, JointState),
-    "v_des": (c.TOPIC_V_DES, TwistStamped),
-    "actuators": (c.TOPIC_ACTUATORS, JointState),
-    "clock": (c.TOPIC_CLOCK, Clock),
-    "front_axle_wrench": (c.TOPIC_GT_FRONT_WRENCH, WrenchStamped),
-    "rear_axle_wrench": (c.TOPIC_GT_REAR_WRENCH, WrenchStamped),
-    "slip_angles": (c.TOPIC_GT_SLIP, Vector3Stamped),
-    "wheels": (c.TOPIC_GT_WHEELS, JointState),
-    "vehicle_status": (c.TOPIC_GT_STATUS, DiagnosticArray),
-    "cornering_stiffness": (c.TOPIC_EST_STIFFNESS, Vector3Stamped),
+    "odom": (TOPIC_ODOM, Odometry),
+    "pedal_cmd": (TOPIC_PEDALS, JointState),
+    "steering_cmd": (TOPIC_STEERING, JointState),
+    "v_des": (TOPIC_V_DES, TwistStamped),
+    "actuators": (TOPIC_ACTUATORS, JointState),
+    "clock": (TOPIC_CLOCK, Clock),
+    "front_axle_wrench": (TOPIC_GT_FRONT_WRENCH, WrenchStamped),
+    "rear_axle_wrench": (TOPIC_GT_REAR_WRENCH, WrenchStamped),
+    "slip_angles": (TOPIC_GT_SLIP, Vector3Stamped),
+    "wheels": (TOPIC_GT_WHEELS, JointState),
+    "vehicle_status": (TOPIC_GT_STATUS, DiagnosticArray),
+    "cornering_stiffness": (TOPIC_EST_STIFFNESS, Vector3Stamped),
     "controller_status": ("controller/status", DiagnosticArray),     # latched: transient-local reader
 }
 GROUND_TRUTH = ("front_axle_wrench", "rear_axle_wrench", "slip_angles", "wheels", "vehicle_status")
@@ -163,20 +189,20 @@ class GraphMonitor(Node):
         rclpy.init(args=args or [], context=self._context,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         super().__init__(name, namespace=namespace, context=self._context)
-        self._executor = c.make_executor(context=self._context)
+        self._executor = make_executor(context=self._context)
         self._executor.add_node(self)
         self.records: dict[str, list[Any]] = {key: [] for key in TOPICS}
         self.subscriptions_by_key: dict[str, Any] = {}
         for key in topics:
             topic, msg_type = TOPICS[key]
-            q = c.CLOCK_QOS if key == "clock" else (qos or c.STATE_QOS)
+            q = CLOCK_QOS if key == "clock" else (qos or STATE_QOS)
             if key == "controller_status":
                 from dpm_ros.interface import DEFAULT_TOPICS
 
-                q = c.qos_profile(DEFAULT_TOPICS[key])
+                q = qos_profile(DEFAULT_TOPICS[key])
             if interface is not None and key in interface.topics:
                 topic = interface.name(key)
-                q = qos or c.qos_profile(interface.topics[key])
+                q = qos or qos_profile(interface.topics[key])
             self.subscriptions_by_key[key] = self.create_subscription(
                 msg_type, topic, self._recorder(key), q)
         self._closed = False
@@ -193,62 +219,62 @@ class GraphMonitor(Node):
 
     @staticmethod
     def _rec_odom(msg: Odometry, wall: float) -> OdomRecord:
-        s = c.state_from_odometry(msg)
+        s = state_from_odometry(msg)
         q = msg.pose.pose.orientation
         return OdomRecord(s.t_ns, s.x, s.y, s.yaw, s.vx, s.vy, s.r, float(q.z), float(q.w), wall)
 
     @staticmethod
     def _rec_pedal_cmd(msg: JointState, wall: float) -> PedalRecord:
-        return PedalRecord(c.stamp_to_ns(msg.header.stamp), _joint(msg, c.JOINT_THROTTLE),
-                           _joint(msg, c.JOINT_BRAKE), wall)
+        return PedalRecord(stamp_to_ns(msg.header.stamp), _joint(msg, JOINT_THROTTLE),
+                           _joint(msg, JOINT_BRAKE), wall)
 
     @staticmethod
     def _rec_steering_cmd(msg: JointState, wall: float) -> SteeringRecord:
-        return SteeringRecord(c.stamp_to_ns(msg.header.stamp), _joint(msg, c.JOINT_STEERING), wall)
+        return SteeringRecord(stamp_to_ns(msg.header.stamp), _joint(msg, JOINT_STEERING), wall)
 
     @staticmethod
     def _rec_v_des(msg: TwistStamped, wall: float) -> VdesRecord:
-        return VdesRecord(c.stamp_to_ns(msg.header.stamp), float(msg.twist.linear.x), wall)
+        return VdesRecord(stamp_to_ns(msg.header.stamp), float(msg.twist.linear.x), wall)
 
     @staticmethod
     def _rec_actuators(msg: JointState, wall: float) -> ActuatorRecord:
-        a = c.actuators_from_msg(msg)
+        a = actuators_from_msg(msg)
         return ActuatorRecord(a.t_ns, a.steer, a.throttle, a.brake, a.gear, wall)
 
     @staticmethod
     def _rec_clock(msg: Clock, wall: float) -> ClockRecord:
-        return ClockRecord(c.stamp_to_ns(msg.clock), wall)
+        return ClockRecord(stamp_to_ns(msg.clock), wall)
 
     @staticmethod
     def _wrench(msg: WrenchStamped, wall: float) -> WrenchRecord:
         f = msg.wrench.force
-        return WrenchRecord(c.stamp_to_ns(msg.header.stamp), float(f.x), float(f.y), float(f.z), wall)
+        return WrenchRecord(stamp_to_ns(msg.header.stamp), float(f.x), float(f.y), float(f.z), wall)
 
     _rec_front_axle_wrench = _wrench
     _rec_rear_axle_wrench = _wrench
 
     @staticmethod
     def _rec_cornering_stiffness(msg: Vector3Stamped, wall: float) -> StiffnessRecord:
-        return StiffnessRecord(c.stamp_to_ns(msg.header.stamp), msg.vector.x, msg.vector.y, wall)
+        return StiffnessRecord(stamp_to_ns(msg.header.stamp), msg.vector.x, msg.vector.y, wall)
 
     @staticmethod
     def _rec_slip_angles(msg: Vector3Stamped, wall: float) -> SlipRecord:
         v = msg.vector
-        return SlipRecord(c.stamp_to_ns(msg.header.stamp), float(v.x), float(v.y), float(v.z), wall)
+        return SlipRecord(stamp_to_ns(msg.header.stamp), float(v.x), float(v.y), float(v.z), wall)
 
     @staticmethod
     def _rec_wheels(msg: JointState, wall: float) -> WheelsRecord:
-        return WheelsRecord(c.stamp_to_ns(msg.header.stamp), tuple(msg.velocity), tuple(msg.effort), wall)
+        return WheelsRecord(stamp_to_ns(msg.header.stamp), tuple(msg.velocity), tuple(msg.effort), wall)
 
     @staticmethod
     def _rec_vehicle_status(msg: DiagnosticArray, wall: float) -> StatusRecord:
-        return StatusRecord(c.stamp_to_ns(msg.header.stamp), c.status_dict(msg), wall)
+        return StatusRecord(stamp_to_ns(msg.header.stamp), status_dict(msg), wall)
 
     @staticmethod
     def _rec_controller_status(msg: DiagnosticArray, wall: float) -> StatusRecord:
         """Values of every status by ``name/key`` (e.g. ``smppi_controller/ready/pid``)."""
         values = {f"{st.name}/{kv.key}": kv.value for st in msg.status for kv in st.values}
-        return StatusRecord(c.stamp_to_ns(msg.header.stamp), values, wall)
+        return StatusRecord(stamp_to_ns(msg.header.stamp), values, wall)
 
     def __getattr__(self, key: str) -> Any:
         records = self.__dict__.get("records")

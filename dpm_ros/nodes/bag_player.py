@@ -37,9 +37,12 @@ from rosgraph_msgs.msg import Clock
 
 from dpm_ros.bag import BagError, BagReader
 from dpm_ros.bag import qos as bag_qos
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes.bag_recorder import excluded, message_class, rclpy_profile
-from dpm_ros.nodes.common import NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import clock_msg, sec_to_ns
+from dpm_ros.nodes.params import STR_ARRAY, NodeParams, ParamSpec
+from dpm_ros.nodes.topics import CLOCK_QOS, TOPIC_CLOCK
 
 NODE_NAME = "bag_player"
 WAIT_LOG_PERIOD_S = 5.0
@@ -60,10 +63,10 @@ SPECS = (
     ParamSpec("start_offset", 0.0, "skip this much of the bag's start", lo=0.0, hi=1e9, unit="s",
               dynamic=False),
     ParamSpec("loop", False, "start over at the end (runs until stopped)", dynamic=False),
-    ParamSpec("topics", [], "topics to play (empty: all)", kind=c.STR_ARRAY, dynamic=False),
-    ParamSpec("exclude", [], "topics not to play: exact names or glob patterns", kind=c.STR_ARRAY,
+    ParamSpec("topics", [], "topics to play (empty: all)", kind=STR_ARRAY, dynamic=False),
+    ParamSpec("exclude", [], "topics not to play: exact names or glob patterns", kind=STR_ARRAY,
               dynamic=False),
-    ParamSpec("remap", [], "topic renames, each from:=to (absolute names)", kind=c.STR_ARRAY, dynamic=False),
+    ParamSpec("remap", [], "topic renames, each from:=to (absolute names)", kind=STR_ARRAY, dynamic=False),
     ParamSpec("publish_clock", False, "publish /clock from the bag's time (instead of its /clock topic)",
               dynamic=False),
     ParamSpec("clock_rate", 40.0, "/clock messages per wall second with publish_clock", lo=0.0, hi=10000.0,
@@ -169,8 +172,8 @@ class BagPlayer(Node):
         if unknown:
             raise NodeConfigError(f"topic {unknown[0]} is not in {bag.path} (it has: {', '.join(sorted(topics))})")
         names = [t for t in topics if (not wanted or t in wanted) and not excluded(t, p["exclude"])]
-        if self.publish_clock and c.TOPIC_CLOCK in names:
-            names.remove(c.TOPIC_CLOCK)
+        if self.publish_clock and TOPIC_CLOCK in names:
+            names.remove(TOPIC_CLOCK)
             self.get_logger().info("publish_clock: /clock comes from the bag's time, its /clock topic is not played")
         skipped = []
         for name in names:
@@ -190,9 +193,9 @@ class BagPlayer(Node):
         if not self.pubs:
             reason = skipped[0] if skipped else "no messages on the selected topics"
             raise NodeConfigError(f"nothing to play in {bag.path}: {reason}")
-        self.clock_pub = (self.create_publisher(Clock, c.TOPIC_CLOCK, c.CLOCK_QOS) if self.publish_clock else None)
+        self.clock_pub = (self.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS) if self.publish_clock else None)
         readable = bag.readable
-        self.t0_ns = readable.starting_time_ns + c.sec_to_ns(p["start_offset"])
+        self.t0_ns = readable.starting_time_ns + sec_to_ns(p["start_offset"])
         self.end_ns = readable.starting_time_ns + readable.duration_ns
         if self.t0_ns > self.end_ns:
             raise NodeConfigError(f"start_offset {p['start_offset']} s is past the end of the bag "
@@ -228,7 +231,7 @@ class BagPlayer(Node):
     # ---- playback ------------------------------------------------------------------------------
     def _publish_clock(self, bag_ns: int) -> None:
         if self.clock_pub is not None:
-            self.clock_pub.publish(c.clock_msg(max(0, int(bag_ns))))
+            self.clock_pub.publish(clock_msg(max(0, int(bag_ns))))
 
     def _play_once(self) -> bool:
         """One pass over the bag; False when stopped."""
@@ -307,7 +310,7 @@ class BagPlayer(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(BagPlayer, args, usage=USAGE)
+    return run_node(BagPlayer, args, usage=USAGE)
 
 
 if __name__ == "__main__":

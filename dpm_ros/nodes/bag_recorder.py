@@ -43,8 +43,10 @@ from dpm_ros.bag import BagError, BagWriter
 from dpm_ros.bag import qos as bag_qos
 from dpm_ros.bag.schema import full_type_name, message_definition
 from dpm_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import sec_to_ns
+from dpm_ros.nodes.params import STR_ARRAY, NodeParams, ParamSpec
 
 NODE_NAME = "bag_recorder"
 ERROR_LOG_EVERY = 1000  # a failing write is logged the first time and then every this many
@@ -64,9 +66,9 @@ SPECS = (
     ParamSpec("output", "", "bag directory to create (empty: rosbag2_<date>-<time> in the working "
               "directory); an existing non-empty directory is refused", dynamic=False),
     ParamSpec("topics", [], "topics to record (relative names resolve in the node's namespace); "
-              "empty: every topic of the graph", kind=c.STR_ARRAY, dynamic=False),
+              "empty: every topic of the graph", kind=STR_ARRAY, dynamic=False),
     ParamSpec("exclude", [], "topics not to record: exact names or glob patterns (/ground_truth/*)",
-              kind=c.STR_ARRAY, dynamic=False),
+              kind=STR_ARRAY, dynamic=False),
     ParamSpec("include_hidden", False, "with topics empty, also record hidden topics (a name part "
               "starting with _)", dynamic=False),
     ParamSpec("compression", "none", "MCAP chunk compression", choices=tuple(COMPRESSIONS), dynamic=False),
@@ -192,7 +194,7 @@ class BagRecorder(Node):
         try:
             self.writer = BagWriter(output, compression=p["compression"], chunk_size=p["chunk_size"],
                                     max_bag_size=p["max_bag_size"],
-                                    max_bag_duration_ns=c.sec_to_ns(p["max_bag_duration"])).open()
+                                    max_bag_duration_ns=sec_to_ns(p["max_bag_duration"])).open()
         except BagError as err:
             raise NodeConfigError(str(err)) from None
         self.output = output
@@ -343,7 +345,7 @@ def main(args: list[str] | None = None) -> int:
     # MessageInfo (reception and source stamps) needs rclpy's classic executor, see the docstring
     os.environ["DPM_ROS_EXECUTOR"] = "single"
     # no stop watchdog: the stop finalizes the bag (summary, metadata) and must not be cut short
-    return c.run_node(BagRecorder, args, usage=USAGE, hard_stop_s=None)
+    return run_node(BagRecorder, args, usage=USAGE, hard_stop_s=None)
 
 
 if __name__ == "__main__":

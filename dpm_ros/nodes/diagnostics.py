@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.messages import ns_to_stamp
 
 TOPIC = "/diagnostics"
 QOS = QoSProfile(depth=10)          # what diagnostic_updater offers: reliable, volatile, keep last 10
@@ -44,7 +44,7 @@ def fallback_values(counts: Mapping[str, int]) -> tuple[tuple[str, int], ...]:
 def status_array(ns: int, name: str, level: int, message: str, values: Iterable[tuple[str, object]]) -> DiagnosticArray:
     """One DiagnosticArray stamped ``ns`` with a single status; floats as %.6g."""
     diag = DiagnosticArray()
-    diag.header.stamp = c.ns_to_stamp(ns)
+    diag.header.stamp = ns_to_stamp(ns)
     st = DiagnosticStatus(level=level, name=name, hardware_id=HARDWARE_ID, message=message)
     st.values = [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values]
     diag.status = [st]

@@ -31,9 +31,13 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes import diagnostics
-from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import OdomState, ns_to_stamp, parse_or_warn, stamp_to_ns, steering_from_msg, v_des_from_msg
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import INT, NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput, stamp_window_spec
 from dpm_ros.stamps import StampBuffer, Verdict
 
 NODE_NAME = "dpm_estimator"
@@ -58,8 +62,8 @@ SPECS = (
     ParamSpec("c_alpha_threshold", float("nan"), "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); NaN = the "
               "model's <model>.calibration.yaml (dpm-ros calibrate), else the model file's value", lo=0.0,
               lo_open=True, hi=1e8, unit="N/rad", allow_nan=True),
-    c.stamp_window_spec(),
-    c.interface_spec(),
+    stamp_window_spec(),
+    interface_spec(),
 )
 
 
@@ -71,10 +75,11 @@ class DpmEstimatorNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.params = NodeParams(self, SPECS, on_change=self._on_change)
+        import torch
+
         from dpm_ros.models.defaults import resolve_model
         from dpm_ros.models.io import ModelFileError
         from dpm_ros.models.latent_estimator import LatentEstimator
-        import torch
 
         torch.set_num_threads(int(self.params["threads"]))
 
@@ -87,16 +92,16 @@ class DpmEstimatorNode(Node):
             self.core = LatentEstimator(model, th)
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
-        self._odom: StampBuffer[c.OdomState] = StampBuffer(BUFFER)
+        self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._steer: StampBuffer[float] = StampBuffer(BUFFER)
         self._vdes: StampBuffer[float] = StampBuffer(BUFFER)
-        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
+        self.odom_in = StampedInput(self, "odometry", self.params["stamp_window"])
         self._prev_odom_ns: int | None = None      # stamp of the last odometry estimated on
         self._recorded: set[int] = set()           # stamps whose commands are in the history
-        self._pending: c.OdomState | None = None   # odometry waiting for the previous commands
+        self._pending: OdomState | None = None   # odometry waiting for the previous commands
         self.wait_for_commands = bool(self.params["wait_for_commands"])
         self.latency_s = 0.0
-        self.io = io = c.NodeInterface(self, self.params["interface"])
+        self.io = io = NodeInterface(self, self.params["interface"])
         self.pub_front = io.pub(WrenchStamped, "front_axle_force")
         self.pub_rear = io.pub(WrenchStamped, "rear_axle_force")
         self.pub_slip = io.pub(Vector3Stamped, "estimator_slip_angles")
@@ -145,18 +150,18 @@ class DpmEstimatorNode(Node):
                 self._estimate(pending)
 
     def _on_steering(self, msg: JointState) -> None:
-        steer = c.parse_or_warn(self, c.steering_from_msg, msg, "steering")
+        steer = parse_or_warn(self, steering_from_msg, msg, "steering")
         if steer is None:
             return
-        ns = c.stamp_to_ns(msg.header.stamp)
+        ns = stamp_to_ns(msg.header.stamp)
         self._steer.put(ns, steer)
         self._try_record(ns)
 
     def _on_v_des(self, msg: TwistStamped) -> None:
-        v = c.parse_or_warn(self, c.v_des_from_msg, msg, "v_des")
+        v = parse_or_warn(self, v_des_from_msg, msg, "v_des")
         if v is None:
             return
-        ns = c.stamp_to_ns(msg.header.stamp)
+        ns = stamp_to_ns(msg.header.stamp)
         self._vdes.put(ns, v)
         self._try_record(ns)
 
@@ -194,13 +199,13 @@ class DpmEstimatorNode(Node):
             return
         self._estimate(state)
 
-    def _estimate(self, state: c.OdomState) -> None:
+    def _estimate(self, state: OdomState) -> None:
         ns = state.t_ns
         self._prev_odom_ns = ns
         t0 = time.perf_counter()
         est = self.core.update(ns, (state.vx, state.vy, state.r))
         self.latency_s = time.perf_counter() - t0
-        stamp = c.ns_to_stamp(ns)
+        stamp = ns_to_stamp(ns)
         front, rear = WrenchStamped(), WrenchStamped()
         for m, frame, fy in ((front, self.io.frame("front_axle"), est.fy_front),
                              (rear, self.io.frame("rear_axle"), est.fy_rear)):
@@ -228,7 +233,7 @@ class DpmEstimatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(DpmEstimatorNode, args, usage=USAGE)
+    return run_node(DpmEstimatorNode, args, usage=USAGE)
 
 
 if __name__ == "__main__":

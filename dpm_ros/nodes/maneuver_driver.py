@@ -23,8 +23,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dpm_ros.driving.maneuvers import MANEUVERS, TRACK_MANEUVERS, V_MAX, make_driver
-from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import OdomState, steering_cmd_msg, v_des_msg
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import INT, NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput, stamp_window_spec
 from dpm_ros.stamps import Verdict
 
 NODE_NAME = "maneuver_driver"
@@ -48,8 +52,8 @@ SPECS = (
     ParamSpec("vehicle_config", "", "vehicle YAML (chassis + steering blocks: steering limit, wheelbase); "
               "'' = config/vehicle.yaml",
               dynamic=False),
-    c.stamp_window_spec(),
-    c.interface_spec(),
+    stamp_window_spec(),
+    interface_spec(),
 )
 
 
@@ -83,15 +87,15 @@ class ManeuverDriverNode(Node):
         except (TrackError, ValueError) as err:
             raise NodeConfigError(str(err)) from None
         self.t_start_ns: int | None = None
-        self.odom_in = c.StampedInput(self, "odometry", p["stamp_window"])
-        self.io = c.NodeInterface(self, p["interface"])
+        self.odom_in = StampedInput(self, "odometry", p["stamp_window"])
+        self.io = NodeInterface(self, p["interface"])
         self.pub_steer = self.io.pub(JointState, "steering_cmd")
         self.pub_vdes = self.io.pub(TwistStamped, "v_des")
         self.io.sub(Odometry, "odom", self._on_odom)
         where = f" on {track.name}" if track is not None else ""
         self.get_logger().info(f"maneuver {maneuver}{where}, seed {p['seed']}, v_max {p['v_max']:g} m/s")
 
-    def answer(self, ns: int, state: c.OdomState) -> tuple[float, float] | None:
+    def answer(self, ns: int, state: OdomState) -> tuple[float, float] | None:
         """(steer, v_des) for odometry stamped ``ns``: new stamps advance the driver, the last
         stamp again gives the cached answer, late or refused stamps None; a jump back restarts it."""
         verdict = self.odom_in.check(ns)
@@ -119,12 +123,12 @@ class ManeuverDriverNode(Node):
         if out is None:
             return
         base = self.io.frame("base_link")
-        self.pub_steer.publish(c.steering_cmd_msg(state.t_ns, out[0], base))
-        self.pub_vdes.publish(c.v_des_msg(state.t_ns, out[1], base))
+        self.pub_steer.publish(steering_cmd_msg(state.t_ns, out[0], base))
+        self.pub_vdes.publish(v_des_msg(state.t_ns, out[1], base))
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(ManeuverDriverNode, args, usage=USAGE)
+    return run_node(ManeuverDriverNode, args, usage=USAGE)
 
 
 if __name__ == "__main__":

@@ -32,9 +32,12 @@ from sensor_msgs.msg import JointState
 from dpm_ros.control.pi import PIGains, PISpeedController
 from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig, pi_stop_pedals
 from dpm_ros.control.staleness import STALE, StaleLatch
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes import diagnostics
-from dpm_ros.nodes.common import NodeParams, OdomState, ParamSpec
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import OdomState, parse_or_warn, pedal_cmd_msg, sec_to_ns, stamp_to_ns, v_des_from_msg
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput, node_clock_ns, stamp_window_spec
 from dpm_ros.stamps import StampBuffer, Verdict
 
 NODE_NAME = "pi_controller"
@@ -81,8 +84,8 @@ SPECS = (
     ParamSpec("trigger", "v_des", "v_des: compute per v_des paired with the same-stamp odometry; "
               "odom: compute per odometry with the latest fresh v_des", choices=("v_des", "odom"),
               dynamic=False),
-    c.stamp_window_spec(),
-    c.interface_spec(),
+    stamp_window_spec(),
+    interface_spec(),
 )
 
 
@@ -116,8 +119,8 @@ class PIControllerNode(Node):
         self._refresh()
         self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._pending_vdes: StampBuffer[float] = StampBuffer(BUFFER)
-        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
-        self.vdes_in = c.StampedInput(self, "v_des", self.params["stamp_window"])
+        self.odom_in = StampedInput(self, "odometry", self.params["stamp_window"])
+        self.vdes_in = StampedInput(self, "v_des", self.params["stamp_window"])
         self._last: tuple[int, JointState] | None = None     # the last answer (replayed for its stamp)
         self._prev_ns: int | None = None
         self._first_odom_ns: int | None = None
@@ -125,7 +128,7 @@ class PIControllerNode(Node):
         self._latest_vdes_ns: int | None = None
         self._latest_vdes = 0.0
         self.stale = False
-        self.io = c.NodeInterface(self, self.params["interface"])
+        self.io = NodeInterface(self, self.params["interface"])
         self.pub = self.io.pub(JointState, "pedal_cmd")
         self.health = diagnostics.Reporter(self, f"{NODE_NAME}/speed")   # /diagnostics: the safe stop shows as WARN
         self.io.sub(Odometry, "odom", self._on_odom)
@@ -136,7 +139,7 @@ class PIControllerNode(Node):
     def _refresh(self) -> None:
         p = self.params
         self.rate_hz = p["rate_hz"]
-        self.timeout_ns = c.sec_to_ns(p["v_des_timeout"])
+        self.timeout_ns = sec_to_ns(p["v_des_timeout"])
         if getattr(self, "latch", None) is None:
             self.latch = StaleLatch(self.timeout_ns)
         self.latch.timeout_ns = self.latch.hold_ns = self.timeout_ns    # a new v_des_timeout applies at once
@@ -152,7 +155,7 @@ class PIControllerNode(Node):
 
     # ---- answers ------------------------------------------------------------------------------
     def _answer(self, ns: int, throttle: float, brake: float) -> None:
-        msg = c.pedal_cmd_msg(ns, throttle, brake, self.io.frame("base_link"))
+        msg = pedal_cmd_msg(ns, throttle, brake, self.io.frame("base_link"))
         self.pub.publish(msg)
         self._last = (ns, msg)
         self._odom.discard_through(ns)
@@ -240,11 +243,11 @@ class PIControllerNode(Node):
             self._compute(ns, self._latest_vdes)
 
     def _on_v_des(self, msg: TwistStamped) -> None:
-        v_des = c.parse_or_warn(self, c.v_des_from_msg, msg, "v_des")
+        v_des = parse_or_warn(self, v_des_from_msg, msg, "v_des")
         if v_des is None:
             return
-        ns = c.stamp_to_ns(msg.header.stamp)
-        clock = c.node_clock_ns(self)      # no clock: v_des answers odometry, so bound it by the newest
+        ns = stamp_to_ns(msg.header.stamp)
+        clock = node_clock_ns(self)      # no clock: v_des answers odometry, so bound it by the newest
         verdict = self.vdes_in.check(ns, clock if clock is not None else self.odom_in.gate.newest)
         if verdict in (Verdict.FUTURE, Verdict.LATE):
             return
@@ -264,7 +267,7 @@ class PIControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(PIControllerNode, args, usage=USAGE)
+    return run_node(PIControllerNode, args, usage=USAGE)
 
 
 if __name__ == "__main__":

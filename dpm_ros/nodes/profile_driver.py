@@ -13,15 +13,19 @@ from __future__ import annotations
 
 from typing import Any
 
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.task import Future
-from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import JointState
 
 from dpm_ros.control.profile import load_profile
-from dpm_ros.nodes import common as c
-from dpm_ros.nodes.common import BOOL, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import stamp_to_ns, steering_cmd_msg, v_des_msg
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import BOOL, NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput, stamp_window_spec
 from dpm_ros.stamps import Verdict
 
 NODE_NAME = "profile_driver"
@@ -37,8 +41,8 @@ SPECS = (
     ParamSpec("profile", "demo", "profile name (config/profiles/<name>.yaml) or YAML path", dynamic=False),
     ParamSpec("exit_when_done", False, "exit 0 after answering the first odometry past the profile's end",
               kind=BOOL),
-    c.stamp_window_spec(),
-    c.interface_spec(),
+    stamp_window_spec(),
+    interface_spec(),
 )
 
 
@@ -55,10 +59,10 @@ class ProfileDriverNode(Node):
         except ValueError as err:
             raise NodeConfigError(str(err)) from None
         self.t_start_ns: int | None = None
-        self.odom_in = c.StampedInput(self, "odometry", self.params["stamp_window"])
+        self.odom_in = StampedInput(self, "odometry", self.params["stamp_window"])
         self.finished = Future()
         self.exit_code = 0
-        self.io = c.NodeInterface(self, self.params["interface"])
+        self.io = NodeInterface(self, self.params["interface"])
         self.pub_steer = self.io.pub(JointState, "steering_cmd")
         self.pub_vdes = self.io.pub(TwistStamped, "v_des")
         self.io.sub(Odometry, "odom", self._on_odom)
@@ -67,7 +71,7 @@ class ProfileDriverNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         if self.finished.done() or self.io.odom_state(msg) is None:
             return
-        ns = c.stamp_to_ns(msg.header.stamp)
+        ns = stamp_to_ns(msg.header.stamp)
         verdict = self.odom_in.check(ns)
         if verdict not in (Verdict.NEW, Verdict.JUMP, Verdict.REPEAT):
             return
@@ -76,15 +80,15 @@ class ProfileDriverNode(Node):
         tau = (ns - self.t_start_ns) * 1e-9
         steer, v_des = self.profile(tau)
         base = self.io.frame("base_link")
-        self.pub_steer.publish(c.steering_cmd_msg(ns, steer, base))
-        self.pub_vdes.publish(c.v_des_msg(ns, v_des, base))
+        self.pub_steer.publish(steering_cmd_msg(ns, steer, base))
+        self.pub_vdes.publish(v_des_msg(ns, v_des, base))
         if self.params["exit_when_done"] and tau >= self.profile.duration:
             self.get_logger().info(f"profile done at t={tau:.3f} s")
             self.finished.set_result(True)
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(ProfileDriverNode, args, usage=USAGE)
+    return run_node(ProfileDriverNode, args, usage=USAGE)
 
 
 if __name__ == "__main__":

@@ -32,9 +32,22 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dpm_ros.mppi.settings import DEFAULTS
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes import diagnostics
-from dpm_ros.nodes.common import BOOL, FLOAT, INT, NodeConfigError, NodeParams, ParamSpec
+from dpm_ros.nodes.errors import NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import (
+    OdomState,
+    ns_to_stamp,
+    sec_to_ns,
+    stamp_to_ns,
+    steering_cmd_msg,
+    v_des_msg,
+    yaw_to_quaternion,
+)
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import BOOL, FLOAT, INT, NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput, node_clock_ns, stamp_window_spec, take_queued
+from dpm_ros.nodes.topics import FRAME_MAP
 from dpm_ros.stamps import StampBuffer, Verdict, newest_admitted
 
 NODE_NAME = "smppi_controller"
@@ -86,8 +99,8 @@ SPECS = (
     ParamSpec("odom_timeout", 0.5, "trigger timer: no new odometry for this long -> v_des ramps down at "
               "3 m/s², steering held",
               lo=0.0, lo_open=True, hi=60.0, unit="s"),
-    c.stamp_window_spec(),
-    c.interface_spec(),
+    stamp_window_spec(),
+    interface_spec(),
 )
 
 
@@ -124,16 +137,16 @@ class SmppiControllerNode(Node):
             model, _, where = resolve_model(str(p["model"]))
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {p['model']!r}: {err}") from None
-        self.io = c.NodeInterface(self, p["interface"])
+        self.io = NodeInterface(self, p["interface"])
         self.values = p.values()
         self.core = build_controller(self.values, self.track, model=model, compile_now=False)
         self.risk_aware = bool(p["risk_aware"])
         self.wait_for_risk = bool(p["wait_for_risk"])
-        self._odom: StampBuffer[c.OdomState] = StampBuffer(BUFFER)
+        self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._risk: StampBuffer[float] = StampBuffer(BUFFER)
         self._latest_risk: tuple[int, float] | None = None
-        self.odom_in = c.StampedInput(self, "odometry", p["stamp_window"])
-        self.risk_in = c.StampedInput(self, "ΔCα estimate", p["stamp_window"])
+        self.odom_in = StampedInput(self, "odometry", p["stamp_window"])
+        self.risk_in = StampedInput(self, "ΔCα estimate", p["stamp_window"])
         self.skipped_odometry = 0            # states of a backlog never answered (a newer one was waiting)
         self._odom_sub = None
         self._last: tuple[int, JointState, TwistStamped] | None = None
@@ -217,7 +230,7 @@ class SmppiControllerNode(Node):
             # when /clock arrives while the worker thread plans.
             from rclpy.clock import Clock, ClockType
 
-            self._dt_ns = c.sec_to_ns(dt)
+            self._dt_ns = sec_to_ns(dt)
             self._next_tick: int | None = None
             self._deadline: int | None = None         # steady-clock ns
             self._last_tick_wall: int | None = None
@@ -266,11 +279,11 @@ class SmppiControllerNode(Node):
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     def _on_risk(self, msg: Vector3Stamped) -> None:
-        ns = c.stamp_to_ns(msg.header.stamp)
+        ns = stamp_to_ns(msg.header.stamp)
         d = float(msg.vector.y)
         if not math.isfinite(d):
             return
-        clock = c.node_clock_ns(self)      # no clock: an estimate answers odometry, bound it by the newest
+        clock = node_clock_ns(self)      # no clock: an estimate answers odometry, bound it by the newest
         verdict = self.risk_in.check(ns, clock if clock is not None else self.odom_in.gate.newest)
         if verdict in (Verdict.FUTURE, Verdict.LATE):
             return
@@ -296,7 +309,7 @@ class SmppiControllerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         """Odometry and any backlog queued behind it: only the newest admitted state is answered
         (dpm_ros.stamps), so a burst costs one answer, not one per queued message."""
-        batch = [msg] + (c.take_queued(self._odom_sub) if self._odom_sub is not None else [])
+        batch = [msg] + (take_queued(self._odom_sub) if self._odom_sub is not None else [])
         checked = []
         for m in batch:
             state = self.io.odom_state(m)
@@ -314,7 +327,7 @@ class SmppiControllerNode(Node):
         if pick is not None:
             self._on_state(*pick)
 
-    def _on_state(self, verdict: Verdict, state: c.OdomState) -> None:
+    def _on_state(self, verdict: Verdict, state: OdomState) -> None:
         ns = state.t_ns
         if self.loop is not None:
             if verdict is not Verdict.REPEAT and all(math.isfinite(v) for v in state[1:]):
@@ -348,18 +361,18 @@ class SmppiControllerNode(Node):
             else:
                 self._odom.put(ns, state)
         else:
-            fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"])
+            fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= sec_to_ns(self.params["risk_timeout"])
             self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)
 
     def _publish(self, ns: int, steer: float, v_des: float) -> None:
         base = self.io.frame("base_link")
-        ms, mv = c.steering_cmd_msg(ns, steer, base), c.v_des_msg(ns, v_des, base)
+        ms, mv = steering_cmd_msg(ns, steer, base), v_des_msg(ns, v_des, base)
         with self._pub_lock:
             self.pub_steer.publish(ms)
             self.pub_vdes.publish(mv)
         self._last = (ns, ms, mv)
 
-    def _plan(self, ns: int, state: c.OdomState, delta_c_alpha: float | None):
+    def _plan(self, ns: int, state: OdomState, delta_c_alpha: float | None):
         """One SMPPI iteration on ``state`` -> (ControlOutput, ΔCα used)."""
         if delta_c_alpha is not None and math.isinf(delta_c_alpha):    # estimate missing: cautious v_ref
             self.get_logger().warning("no fresh ΔCα estimate: v_ref = v_min", throttle_duration_sec=5.0)
@@ -369,7 +382,7 @@ class SmppiControllerNode(Node):
                                  n_rollouts=int(self.params["publish_rollouts"]))
         return out, delta_c_alpha
 
-    def _compute(self, ns: int, state: c.OdomState, delta_c_alpha: float | None) -> None:
+    def _compute(self, ns: int, state: OdomState, delta_c_alpha: float | None) -> None:
         t0 = time.perf_counter()
         out, used = self._plan(ns, state, delta_c_alpha)
         self._publish(ns, out.steer, out.v_des)
@@ -383,7 +396,7 @@ class SmppiControllerNode(Node):
                 ("skipped_odometry", self.skipped_odometry))
 
     def _publish_plan(self, ns: int, out, delta_c_alpha: float | None, extra: tuple = ()) -> None:
-        stamp = c.ns_to_stamp(ns)
+        stamp = ns_to_stamp(ns)
         level, message = diagnostics.controller_status(out.fallback, self.core.fallbacks)
         counters = (*diagnostics.fallback_values(self.core.fallbacks), *extra)
         if out.plan is None:                          # a fallback without a plan: commands only
@@ -429,7 +442,7 @@ class SmppiControllerNode(Node):
             self._deadline = None
             self.loop.deadline()
 
-    def _plan_job(self, ns: int, state: c.OdomState):
+    def _plan_job(self, ns: int, state: OdomState):
         """Worker thread: the risk estimate to use now, then one plan (see RealtimeLoop)."""
         from dpm_ros.mppi.realtime import PlanOutput
 
@@ -437,7 +450,7 @@ class SmppiControllerNode(Node):
         risk = None
         if self.risk_aware:
             fresh = (self._latest_risk is not None
-                     and ns - self._latest_risk[0] <= c.sec_to_ns(self.params["risk_timeout"]))
+                     and ns - self._latest_risk[0] <= sec_to_ns(self.params["risk_timeout"]))
             risk = self._latest_risk[1] if fresh else math.inf
         out, used = self._plan(ns, state, risk)
         self.cycle_s = time.perf_counter() - t0
@@ -471,7 +484,7 @@ class SmppiControllerNode(Node):
         super().destroy_node()
 
 
-def path_msg(stamp, traj, frame: str = c.FRAME_MAP) -> Path:
+def path_msg(stamp, traj, frame: str = FRAME_MAP) -> Path:
     """nav_msgs/Path of a predicted trajectory (T, 6: px, py, yaw, …) in ``map``."""
     msg = Path()
     msg.header.stamp, msg.header.frame_id = stamp, frame
@@ -479,12 +492,12 @@ def path_msg(stamp, traj, frame: str = c.FRAME_MAP) -> Path:
         ps = PoseStamped()
         ps.header = msg.header
         ps.pose.position.x, ps.pose.position.y = float(px), float(py)
-        ps.pose.orientation = c.yaw_to_quaternion(float(yaw))
+        ps.pose.orientation = yaw_to_quaternion(float(yaw))
         msg.poses.append(ps)
     return msg
 
 
-def rollout_markers(stamp, rollouts, frame: str = c.FRAME_MAP) -> MarkerArray:
+def rollout_markers(stamp, rollouts, frame: str = FRAME_MAP) -> MarkerArray:
     """Sampled rollouts (n, T, 2) as LINE_STRIP markers in ``map``."""
     from geometry_msgs.msg import Point
 
@@ -500,7 +513,7 @@ def rollout_markers(stamp, rollouts, frame: str = c.FRAME_MAP) -> MarkerArray:
     return out
 
 
-def track_markers(track, frame: str = c.FRAME_MAP) -> MarkerArray:
+def track_markers(track, frame: str = FRAME_MAP) -> MarkerArray:
     """Centre line and edges of ``track`` as LINE_STRIP markers in ``map``."""
     import numpy as np
     from geometry_msgs.msg import Point
@@ -534,7 +547,7 @@ def _still_compiling() -> bool:
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(SmppiControllerNode, args, usage=USAGE, skip_finalization=_still_compiling)
+    return run_node(SmppiControllerNode, args, usage=USAGE, skip_finalization=_still_compiling)
 
 
 if __name__ == "__main__":

@@ -28,26 +28,43 @@ import math
 import time
 from typing import Any
 
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes import diagnostics
-from dpm_ros.stamps import Verdict
-from dpm_ros.nodes.common import (
-    BOOL,
-    INT,
-    FLOAT_ARRAY,
-    STR_ARRAY,
-    CommandError,
-    NodeConfigError,
-    NodeParams,
-    ParamSpec,
+from dpm_ros.nodes.errors import CommandError, NodeConfigError
+from dpm_ros.nodes.lifecycle import run_node
+from dpm_ros.nodes.messages import (
+    GROUND_TRUTH_TYPES,
+    actuators_msg,
+    clock_msg,
+    ground_truth_msgs,
+    odometry_msg,
+    pedals_from_msg,
+    sec_to_ns,
+    stamp_to_ns,
+    steering_from_msg,
 )
+from dpm_ros.nodes.node_interface import NodeInterface, interface_spec
+from dpm_ros.nodes.params import BOOL, FLOAT_ARRAY, INT, STR_ARRAY, NodeParams, ParamSpec
+from dpm_ros.nodes.stamp_shell import StampedInput
+from dpm_ros.nodes.topics import (
+    CLOCK_QOS,
+    SERVICE_RESET,
+    TOPIC_CLOCK,
+    TOPIC_GT_FRONT_WRENCH,
+    TOPIC_GT_REAR_WRENCH,
+    TOPIC_GT_SLIP,
+    TOPIC_GT_STATUS,
+    TOPIC_GT_WHEELS,
+)
+from dpm_ros.stamps import Verdict
 
 NODE_NAME = "vehicle_simulator"
 LOCKSTEP_INPUTS = ("steering", "pedals")
@@ -112,12 +129,12 @@ SPECS = (
               "other output (actuators, ground truth) has a subscriber", kind=BOOL, dynamic=False),
     ParamSpec("max_duration", 0.0, "stop and exit 0 after this much sim time; 0 = unlimited", lo=0.0,
               unit="s (sim)"),
-    c.interface_spec(),
+    interface_spec(),
 )
 
-#: ground-truth topic (common.TOPIC_GT_*) -> its key in the interface file
-_GT_KEYS = {c.TOPIC_GT_FRONT_WRENCH: "front_axle_wrench", c.TOPIC_GT_REAR_WRENCH: "rear_axle_wrench",
-            c.TOPIC_GT_SLIP: "slip_angles", c.TOPIC_GT_WHEELS: "wheels", c.TOPIC_GT_STATUS: "vehicle_status"}
+#: ground-truth topic (topics.TOPIC_GT_*) -> its key in the interface file
+_GT_KEYS = {TOPIC_GT_FRONT_WRENCH: "front_axle_wrench", TOPIC_GT_REAR_WRENCH: "rear_axle_wrench",
+            TOPIC_GT_SLIP: "slip_angles", TOPIC_GT_WHEELS: "wheels", TOPIC_GT_STATUS: "vehicle_status"}
 
 
 def _refuse_sim_time(name: str, value: Any) -> str | None:
@@ -141,7 +158,7 @@ class VehicleSimulatorNode(Node):
         p = self.params
         self.mode: str = p["mode"]
         self.rate_hz: float = p["rate_hz"]
-        self.dt_ns = c.sec_to_ns(1.0 / self.rate_hz)
+        self.dt_ns = sec_to_ns(1.0 / self.rate_hz)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.finished = Future()
         self.exit_code = 0
@@ -168,18 +185,18 @@ class VehicleSimulatorNode(Node):
         self._offset_ns = 0
 
         # publishers / subscriptions / service
-        self.pub_clock = self.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS) if p["publish_clock"] else None
-        self.io = io = c.NodeInterface(self, p["interface"])
-        self.pub_odom = io.pub(c.Odometry, "odom")
+        self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS) if p["publish_clock"] else None
+        self.io = io = NodeInterface(self, p["interface"])
+        self.pub_odom = io.pub(Odometry, "odom")
         self.pub_act = io.pub(JointState, "actuators")
         self.pub_gt: dict[str, Any] = {}
         if p["publish_ground_truth"]:
-            self.pub_gt = {topic: io.pub(t, _GT_KEYS[topic]) for topic, t in c.GROUND_TRUTH_TYPES.items()}
+            self.pub_gt = {topic: io.pub(t, _GT_KEYS[topic]) for topic, t in GROUND_TRUTH_TYPES.items()}
         self.subs = {
             "steering": io.sub(JointState, "steering_cmd", self._on_steering),
             "pedals": io.sub(JointState, "pedal_cmd", self._on_pedals),
         }
-        self.create_service(Trigger, c.SERVICE_RESET, self._on_reset)
+        self.create_service(Trigger, SERVICE_RESET, self._on_reset)
         self.health = diagnostics.Reporter(self, f"{NODE_NAME}/failsafe")  # /diagnostics: the car's failsafe
 
         # held commands: value, stamp of the message, sim time it arrived
@@ -192,8 +209,8 @@ class VehicleSimulatorNode(Node):
         self.have_cmd = {"steering": False, "pedals": False}
         self.stale = {"steering": False, "pedals": False}
         # the stamp protocol on commands: against the sim's own time, nothing ahead of it (dpm_ros.stamps)
-        self.cmd_inputs = {"steering": c.StampedInput(self, "steering command", 1.0),
-                           "pedals": c.StampedInput(self, "pedal command", 1.0)}
+        self.cmd_inputs = {"steering": StampedInput(self, "steering command", 1.0),
+                           "pedals": StampedInput(self, "pedal command", 1.0)}
         self._refresh_settings()
 
         # lockstep bookkeeping
@@ -231,7 +248,7 @@ class VehicleSimulatorNode(Node):
     def _refresh_settings(self) -> None:
         p = self.params
         self.speed_factor = p["speed_factor"]
-        self.command_timeout_ns = c.sec_to_ns(p["command_timeout"])
+        self.command_timeout_ns = sec_to_ns(p["command_timeout"])
         from dpm_ros.control.safe_stop import CarFailsafe, SafeStopConfig, pedal_per_decel
 
         cfg = SafeStopConfig(decel=p["failsafe_decel"], jerk=p["failsafe_jerk"], yaw_gain=p["failsafe_yaw_gain"],
@@ -248,7 +265,7 @@ class VehicleSimulatorNode(Node):
         self.lockstep_inputs = tuple(dict.fromkeys(p["lockstep_inputs"]))
         self.wait_for_subscribers = int(p["wait_for_subscribers"])
         self.wait_for_all_outputs = bool(p["wait_for_all_outputs"])
-        self.max_duration_ns = c.sec_to_ns(p["max_duration"])
+        self.max_duration_ns = sec_to_ns(p["max_duration"])
 
     def _on_change(self, names: set[str]) -> None:
         old_factor = self.speed_factor
@@ -283,7 +300,7 @@ class VehicleSimulatorNode(Node):
     @property
     def now_ns(self) -> int:
         """Published sim time of the current state (monotonic across resets)."""
-        return self._offset_ns + c.sec_to_ns(self.sim.time)
+        return self._offset_ns + sec_to_ns(self.sim.time)
 
     # ---- commands -----------------------------------------------------------------------------
     def _command_back(self, which: str) -> None:
@@ -297,7 +314,7 @@ class VehicleSimulatorNode(Node):
         """The stamp protocol on a command (dpm_ros.stamps): one stamped after the current sim time
         answers no published state and is refused (it would be held and make every later command look
         old); one older than the command held is late and ignored (never step backwards)."""
-        ns = c.stamp_to_ns(msg.header.stamp)
+        ns = stamp_to_ns(msg.header.stamp)
         verdict = self.cmd_inputs[which].check(ns, clock_ns=self.now_ns, future_ns=0)
         if verdict is Verdict.LATE:
             self.get_logger().warning(f"ignored out-of-order {which} command stamped {ns * 1e-9:.3f} s "
@@ -306,27 +323,27 @@ class VehicleSimulatorNode(Node):
 
     def _on_steering(self, msg: JointState) -> None:
         try:
-            steer = c.steering_from_msg(msg)
+            steer = steering_from_msg(msg)
         except CommandError as err:
             self.get_logger().warning(f"rejected steering_cmd: {err}", throttle_duration_sec=2.0)
             return
         if not self._admitted("steering", msg):
             return
         self.steer = max(-self.max_steer, min(self.max_steer, steer))
-        self.cmd_stamp["steering"] = c.stamp_to_ns(msg.header.stamp)
+        self.cmd_stamp["steering"] = stamp_to_ns(msg.header.stamp)
         self._command_back("steering")
         self._lockstep_try()
 
     def _on_pedals(self, msg: JointState) -> None:
         try:
-            pedals = c.pedals_from_msg(msg)
+            pedals = pedals_from_msg(msg)
         except CommandError as err:
             self.get_logger().warning(f"rejected pedal_cmd: {err}", throttle_duration_sec=2.0)
             return
         if not self._admitted("pedals", msg):
             return
         self.throttle, self.brake = pedals
-        self.cmd_stamp["pedals"] = c.stamp_to_ns(msg.header.stamp)
+        self.cmd_stamp["pedals"] = stamp_to_ns(msg.header.stamp)
         self._command_back("pedals")
         self._lockstep_try()
 
@@ -354,18 +371,18 @@ class VehicleSimulatorNode(Node):
                                      self.stale["pedals"], o.vx, o.vy, o.r, o.ax, o.steer, 1.0 / self.rate_hz)
 
     # ---- stepping -----------------------------------------------------------------------------
-    def _odometry(self, obs: Any, ns: int) -> c.Odometry:
-        return c.odometry_msg(obs, ns, self.io.frame("map"), self.io.frame("base_link"))
+    def _odometry(self, obs: Any, ns: int) -> Odometry:
+        return odometry_msg(obs, ns, self.io.frame("map"), self.io.frame("base_link"))
 
     def _publish(self) -> None:
         ns = self.now_ns
         obs = self.sim.observation
         if self.pub_clock is not None:
-            self.pub_clock.publish(c.clock_msg(ns))
+            self.pub_clock.publish(clock_msg(ns))
         self.pub_odom.publish(self._odometry(obs, ns))
-        self.pub_act.publish(c.actuators_msg(obs, ns, self.io.frame("base_link")))
+        self.pub_act.publish(actuators_msg(obs, ns, self.io.frame("base_link")))
         if self.pub_gt:
-            for topic, msg in c.ground_truth_msgs(obs, ns, self.track.name).items():
+            for topic, msg in ground_truth_msgs(obs, ns, self.track.name).items():
                 self.pub_gt[topic].publish(msg)
         self._last_send = time.monotonic()
 
@@ -468,7 +485,7 @@ class VehicleSimulatorNode(Node):
             return response
         self.track = track
         self.failsafe.reset()
-        self._offset_ns = next_ns - c.sec_to_ns(self.sim.time)
+        self._offset_ns = next_ns - sec_to_ns(self.sim.time)
         self._publish()
         self._wait_since = time.monotonic()
         response.success = True
@@ -486,7 +503,7 @@ def _compile_kernels() -> None:
 
 
 def main(args: list[str] | None = None) -> int:
-    return c.run_node(VehicleSimulatorNode, args, usage=USAGE, prepare=_compile_kernels)
+    return run_node(VehicleSimulatorNode, args, usage=USAGE, prepare=_compile_kernels)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from dpm_ros.bag import BagError, BagReader
 from dpm_ros.cli.main import main as cli_main
 from dpm_ros.graph import NodeGraph, NodeProcess
 from dpm_ros.graph.processes import executable_command
-from dpm_ros.nodes.common import STATE_QOS
+from dpm_ros.nodes.topics import STATE_QOS
 
 ODOM, JOINTS, DIAG = "/bagtest/odom", "/bagtest/joints", "/bagtest/status"
 TOPICS = [ODOM, JOINTS, DIAG]

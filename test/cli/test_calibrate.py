@@ -87,7 +87,7 @@ def test_estimator_takes_calibration_then_parameter(model_copy, context):
     assert threshold() == 81234.5                     # the calibration next to the model
     assert threshold(c_alpha_threshold=95000.0) == 95000.0   # a parameter overrides it
     calibration_path(model_copy).write_text("c_alpha_threshold: -3\n")
-    from dpm_ros.nodes.common import NodeConfigError
+    from dpm_ros.nodes.errors import NodeConfigError
 
     with pytest.raises(NodeConfigError, match="c_alpha_threshold must be a number"):
         threshold()

@@ -21,10 +21,10 @@ from dpm_ros.experiments.drive_log import compare_logs
 from dpm_ros.experiments.graph_drive import GraphDriveConfig, run_graph_drive
 from dpm_ros.experiments.maneuver_drive import ManeuverDriveConfig, run_maneuver_drive
 from dpm_ros.graph.processes import executable_command
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes import maneuver_driver
-from dpm_ros.nodes.common import NodeConfigError
+from dpm_ros.nodes.errors import NodeConfigError
 from dpm_ros.nodes.maneuver_driver import ManeuverDriverNode
+from dpm_ros.nodes.messages import odometry_msg, stamp_to_ns, state_from_odometry, steering_from_msg, v_des_from_msg
 from dpm_ros.paths import config_file
 from dpm_ros.track import load_track
 
@@ -67,12 +67,12 @@ def state_at(k: int, track=None) -> tuple[float, ...]:
 def odom(k: int, state) -> Odometry:
     x, y, yaw, vx, vy, r = state
     obs = type("Obs", (), {"x": x, "y": y, "yaw": yaw, "vx": vx, "vy": vy, "r": r})
-    return c.odometry_msg(obs, k * MS100)
+    return odometry_msg(obs, k * MS100)
 
 
 def answers(n) -> list[tuple[int, float, float]]:
     assert [m.header.stamp for m in n.pub_steer.msgs] == [m.header.stamp for m in n.pub_vdes.msgs]
-    return [(c.stamp_to_ns(s.header.stamp) // MS100, c.steering_from_msg(s), c.v_des_from_msg(v))
+    return [(stamp_to_ns(s.header.stamp) // MS100, steering_from_msg(s), v_des_from_msg(v))
             for s, v in zip(n.pub_steer.msgs, n.pub_vdes.msgs)]
 
 
@@ -88,7 +88,7 @@ def test_repeated_stamps_are_answered_identically_without_advancing(node, maneuv
     assert [k for k, _, _ in got] == [30, 31, 31, 31, 32, 33, 34, 35, 35]
     expect = {}
     for k in range(30, 36):  # the driver sees each stamp once, at t - t_start, with the odometry's yaw
-        x, y, yaw, vx, vy, r = c.state_from_odometry(odom(k, states[k]))[1:]
+        x, y, yaw, vx, vy, r = state_from_odometry(odom(k, states[k]))[1:]
         expect[k] = ref.command((k - 30) * MS100 * 1e-9, (x, y, yaw, vx, vy, r))
     assert got == [(k, *expect[k]) for k, _, _ in got]
 

@@ -216,6 +216,6 @@ def test_make_driver_refuses_bad_requests():
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-4 * math.pi, 4 * math.pi, allow_nan=False))
 def test_yaw_through_quaternion_is_what_the_node_reads(yaw):
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.messages import quaternion_to_yaw, yaw_to_quaternion
 
-    assert yaw_through_quaternion(yaw) == c.quaternion_to_yaw(c.yaw_to_quaternion(yaw))
+    assert yaw_through_quaternion(yaw) == quaternion_to_yaw(yaw_to_quaternion(yaw))

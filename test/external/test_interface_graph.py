@@ -12,7 +12,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from dpm_ros.graph.env import apply_isolated_env
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.topics import STATE_QOS, TOPIC_CTRL_DIAG, qos_profile
 
 ROS_ENV = apply_isolated_env()
 TOY = str(Path(__file__).resolve().parent / "toy_simulator.py")
@@ -36,7 +36,7 @@ def test_every_node_follows_the_interface_file(tmp_path):
             NodeGraph(env=ROS_ENV, log_dir=tmp_path / "logs") as graph:
         frames = []
         mon.create_subscription(Odometry, "/car/odom", lambda m: frames.append((m.header.frame_id, m.child_frame_id)),
-                                c.qos_profile(iface.topics["odom"]))
+                                qos_profile(iface.topics["odom"]))
         graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")], params=common)
         graph.start("profile_driver", params_files=[config_file("profile_driver.yaml")], params=common)
         assert mon.wait_for_publishers(("steering_cmd", "v_des", "pedal_cmd"), timeout=30.0), graph.logs()
@@ -66,7 +66,7 @@ def test_timer_controller_keeps_10_hz_with_a_slow_plan_and_counts_overruns(tmp_p
     with GraphMonitor(topics=("steering_cmd", "v_des", "odom")) as mon, \
             NodeGraph(env=ROS_ENV, log_dir=tmp_path / "logs") as graph:
         diags = []
-        mon.create_subscription(DiagnosticArray, c.TOPIC_CTRL_DIAG, diags.append, c.STATE_QOS)
+        mon.create_subscription(DiagnosticArray, TOPIC_CTRL_DIAG, diags.append, STATE_QOS)
         graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")],
                     params={"trigger": "timer", "use_sim_time": False, "samples": 16384, "compile": False,
                             "model": "dpm", "risk_aware": False, "track": "flat_ground", "weight_circle": 0.0})

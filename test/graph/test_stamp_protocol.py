@@ -12,10 +12,12 @@ import time
 from pathlib import Path
 
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 
 from dpm_ros.graph.monitor import GraphMonitor, unique_by_stamp
 from dpm_ros.graph.processes import NodeGraph
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.messages import clock_msg, ns_to_stamp
+from dpm_ros.nodes.topics import CLOCK_QOS, STATE_QOS, TOPIC_CLOCK, TOPIC_ODOM
 from dpm_ros.paths import config_dir
 
 START_TIMEOUT = 60.0
@@ -36,7 +38,7 @@ def write_profile(folder: Path, v: float, duration: float) -> Path:
 
 def odom_msg(ns: int, x: float = 0.0, vx: float = SPEED) -> Odometry:
     msg = Odometry()
-    msg.header.stamp = c.ns_to_stamp(ns)
+    msg.header.stamp = ns_to_stamp(ns)
     msg.header.frame_id, msg.child_frame_id = "map", "base_link"
     msg.pose.pose.position.x = x
     msg.pose.pose.orientation.w = 1.0
@@ -51,7 +53,7 @@ def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
     duration = 60.0
     profile = write_profile(tmp_path, SPEED, duration)
     with GraphMonitor(topics=("odom", "actuators")) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
-        inject = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
+        inject = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
         sim = graph.start("vehicle_simulator", params_files=[config("vehicle_simulator.yaml")],
                           params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration,
                                   "wait_for_subscribers": 3, "lockstep_timeout": 30.0})
@@ -90,11 +92,11 @@ class FakeSimulator:
 
     def __init__(self, mon: GraphMonitor) -> None:
         self.mon = mon
-        self.pub_odom = mon.create_publisher(Odometry, c.TOPIC_ODOM, c.STATE_QOS)
-        self.pub_clock = mon.create_publisher(c.Clock, c.TOPIC_CLOCK, c.CLOCK_QOS)
+        self.pub_odom = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
+        self.pub_clock = mon.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
 
     def send(self, ns: int) -> None:
-        self.pub_clock.publish(c.clock_msg(ns))
+        self.pub_clock.publish(clock_msg(ns))
         self.pub_odom.publish(odom_msg(ns, x=ns * 1e-9 * SPEED))
 
     def answered(self, ns: int, after: float) -> bool:

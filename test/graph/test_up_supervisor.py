@@ -183,12 +183,12 @@ def test_simulator_waits_for_the_controllers_own_ready_report(tmp_path, run_up):
     from sensor_msgs.msg import JointState
 
     from dpm_ros.graph.monitor import GraphMonitor
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.topics import STATE_QOS, TOPIC_STEERING, TOPIC_V_DES
 
     cfg = write_config(tmp_path, controller_params={"samples": 0, "compile": False})
     with GraphMonitor(topics=()) as mon:
-        pubs = [mon.create_publisher(JointState, c.TOPIC_STEERING, c.STATE_QOS),
-                mon.create_publisher(TwistStamped, c.TOPIC_V_DES, c.STATE_QOS)]
+        pubs = [mon.create_publisher(JointState, TOPIC_STEERING, STATE_QOS),
+                mon.create_publisher(TwistStamped, TOPIC_V_DES, STATE_QOS)]
         up = run_up(cfg)
         deadline = time.monotonic() + START_TIMEOUT
         while up.proc.poll() is None and time.monotonic() < deadline:

@@ -4,9 +4,18 @@ from __future__ import annotations
 
 import pytest
 import yaml
+from rclpy.qos import ReliabilityPolicy
 
 from dpm_ros.interface import DEFAULT_FRAMES, DEFAULT_TOPICS, load_interface, parse_interface
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.topics import (
+    FRAME_BASE,
+    FRAME_MAP,
+    STATE_QOS,
+    TOPIC_EST_STIFFNESS,
+    TOPIC_ODOM,
+    TOPIC_PEDALS,
+    qos_profile,
+)
 from dpm_ros.paths import config_file
 
 
@@ -18,11 +27,11 @@ def test_shipped_file_is_the_built_in_default():
 
 
 def test_defaults_are_the_contract_constants():
-    assert DEFAULT_TOPICS["odom"].name == c.TOPIC_ODOM and DEFAULT_TOPICS["pedal_cmd"].name == c.TOPIC_PEDALS
-    assert DEFAULT_TOPICS["cornering_stiffness"].name == c.TOPIC_EST_STIFFNESS
-    assert DEFAULT_FRAMES["map"] == c.FRAME_MAP and DEFAULT_FRAMES["base_link"] == c.FRAME_BASE
-    q = c.qos_profile(DEFAULT_TOPICS["odom"])
-    assert q.depth == c.STATE_QOS.depth and q.reliability == c.STATE_QOS.reliability
+    assert DEFAULT_TOPICS["odom"].name == TOPIC_ODOM and DEFAULT_TOPICS["pedal_cmd"].name == TOPIC_PEDALS
+    assert DEFAULT_TOPICS["cornering_stiffness"].name == TOPIC_EST_STIFFNESS
+    assert DEFAULT_FRAMES["map"] == FRAME_MAP and DEFAULT_FRAMES["base_link"] == FRAME_BASE
+    q = qos_profile(DEFAULT_TOPICS["odom"])
+    assert q.depth == STATE_QOS.depth and q.reliability == STATE_QOS.reliability
 
 
 def test_a_user_file_renames_and_changes_qos(tmp_path):
@@ -35,8 +44,8 @@ def test_a_user_file_renames_and_changes_qos(tmp_path):
     assert i.topics["steering_cmd"] == DEFAULT_TOPICS["steering_cmd"]
     assert i.frame("map") == "odom" and i.frame("base_link") == "base_link"
     assert i.external.speed_command == "v_des" and i.external.controller_trigger == "timer"
-    q = c.qos_profile(i.topics["odom"])
-    assert q.depth == 5 and q.reliability == c.ReliabilityPolicy.BEST_EFFORT
+    q = qos_profile(i.topics["odom"])
+    assert q.depth == 5 and q.reliability == ReliabilityPolicy.BEST_EFFORT
 
 
 @pytest.mark.parametrize("doc, words", [

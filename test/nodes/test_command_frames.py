@@ -5,13 +5,14 @@ from __future__ import annotations
 import os
 import time
 
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.messages import ns_to_stamp, pedal_cmd_msg, steering_cmd_msg, v_des_msg
+from dpm_ros.nodes.topics import COMMAND_QOS, FRAME_BASE, STATE_QOS
 
 
 def test_every_command_builder_defaults_to_base_link():
-    frames = {c.steering_cmd_msg(1, 0.1).header.frame_id, c.pedal_cmd_msg(1, 0.2, 0.0).header.frame_id,
-              c.v_des_msg(1, 3.0).header.frame_id}
-    assert frames == {c.FRAME_BASE}
+    frames = {steering_cmd_msg(1, 0.1).header.frame_id, pedal_cmd_msg(1, 0.2, 0.0).header.frame_id,
+              v_des_msg(1, 3.0).header.frame_id}
+    assert frames == {FRAME_BASE}
 
 
 def test_nodes_stamp_all_three_commands_with_the_interface_base_link(tmp_path):
@@ -42,15 +43,15 @@ def test_nodes_stamp_all_three_commands_with_the_interface_base_link(tmp_path):
         got: dict[str, str] = {}
         for key, typ in (("steering_cmd", JointState), ("pedal_cmd", JointState), ("v_des", TwistStamped)):
             probe.create_subscription(typ, f"vehicle/{key}", lambda m, k=key: got.setdefault(k, m.header.frame_id),
-                                      c.COMMAND_QOS)
-        pub = probe.create_publisher(Odometry, "vehicle/odom", c.STATE_QOS)
+                                      COMMAND_QOS)
+        pub = probe.create_publisher(Odometry, "vehicle/odom", STATE_QOS)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(probe)
         deadline = time.monotonic() + 60.0
         ns = 1_000_000_000
         while len(got) < 3 and time.monotonic() < deadline:
             m = Odometry()
-            m.header.stamp = c.ns_to_stamp(ns)
+            m.header.stamp = ns_to_stamp(ns)
             m.header.frame_id, m.child_frame_id = "world", "chassis"
             m.pose.pose.orientation.w = 1.0
             pub.publish(m)

@@ -11,8 +11,8 @@ import time
 import pytest
 from rclpy.parameter import Parameter
 
-from dpm_ros.nodes.common import NodeConfigError
 from dpm_ros.nodes.dpm_estimator import DpmEstimatorNode
+from dpm_ros.nodes.errors import NodeConfigError
 from dpm_ros.nodes.smppi_controller import SmppiControllerNode
 
 FAST = {"samples": 16, "horizon": 5, "compile": False}
@@ -69,18 +69,18 @@ def test_bad_model_files_refuse_to_start(make, tmp_path):
 def test_controller_answers_repeats_from_cache_ignores_old_and_stops_on_nan(make):
     from nav_msgs.msg import Odometry
 
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.messages import ns_to_stamp, stamp_to_ns, yaw_to_quaternion
 
     node = make(SmppiControllerNode, **FAST)
     sent = []
-    node.pub_steer.publish = lambda m: sent.append(("steer", c.stamp_to_ns(m.header.stamp), m.position[0]))
-    node.pub_vdes.publish = lambda m: sent.append(("v", c.stamp_to_ns(m.header.stamp), m.twist.linear.x))
+    node.pub_steer.publish = lambda m: sent.append(("steer", stamp_to_ns(m.header.stamp), m.position[0]))
+    node.pub_vdes.publish = lambda m: sent.append(("v", stamp_to_ns(m.header.stamp), m.twist.linear.x))
 
     def odom(ns, vx=5.0):
         m = Odometry()
-        m.header.stamp = c.ns_to_stamp(ns)
+        m.header.stamp = ns_to_stamp(ns)
         m.pose.pose.position.x = 20.0
-        m.pose.pose.orientation = c.yaw_to_quaternion(math.pi / 2)
+        m.pose.pose.orientation = yaw_to_quaternion(math.pi / 2)
         m.twist.twist.linear.x = vx
         return m
 
@@ -101,7 +101,7 @@ def test_controller_predicts_the_path_only_for_a_subscriber(make):
     """The path is a rollout of its own (≈ 9 ms at T = 30): without a subscriber it is not made."""
     from nav_msgs.msg import Odometry, Path
 
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.messages import ns_to_stamp, yaw_to_quaternion
 
     node = make(SmppiControllerNode, **FAST)
     paths, made = [], []
@@ -116,9 +116,9 @@ def test_controller_predicts_the_path_only_for_a_subscriber(make):
 
     def odom(ns):
         m = Odometry()
-        m.header.stamp = c.ns_to_stamp(ns)
+        m.header.stamp = ns_to_stamp(ns)
         m.pose.pose.position.x = 20.0
-        m.pose.pose.orientation = c.yaw_to_quaternion(math.pi / 2)
+        m.pose.pose.orientation = yaw_to_quaternion(math.pi / 2)
         m.twist.twist.linear.x = 5.0
         return m
 

@@ -22,11 +22,11 @@ def live_bag(tmp_path_factory):
 
 
 def recorded_estimates(bag):
-    from rclpy.serialization import deserialize_message
     from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import deserialize_message
 
     from dpm_ros.bag.reader import BagReader
-    from dpm_ros.nodes.common import stamp_to_ns
+    from dpm_ros.nodes.messages import stamp_to_ns
 
     out = {}
     with BagReader(bag) as reader:

@@ -15,8 +15,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 
-from dpm_ros.nodes import common as c
 from dpm_ros.nodes.dpm_estimator import DpmEstimatorNode
+from dpm_ros.nodes.messages import ns_to_stamp, pedal_cmd_msg, steering_cmd_msg, v_des_msg, yaw_to_quaternion
 from dpm_ros.nodes.smppi_controller import SmppiControllerNode
 
 FAST = {"samples": 16, "horizon": 5, "compile": False}
@@ -24,10 +24,10 @@ FAST = {"samples": 16, "horizon": 5, "compile": False}
 
 def odom(ns: int, vx: float = 8.0) -> Odometry:
     m = Odometry()
-    m.header.stamp = c.ns_to_stamp(ns)
+    m.header.stamp = ns_to_stamp(ns)
     m.header.frame_id, m.child_frame_id = "map", "base_link"
     m.pose.pose.position.x = 20.0
-    m.pose.pose.orientation = c.yaw_to_quaternion(math.pi / 2)
+    m.pose.pose.orientation = yaw_to_quaternion(math.pi / 2)
     m.twist.twist.linear.x = vx
     m.twist.twist.angular.z = 0.4
     return m
@@ -151,8 +151,8 @@ def test_simulator_node_failsafe_stops_mid_corner_stable_and_in_lane(make):
     for _ in range(80):
         o = node.sim.observation
         ns = node.now_ns
-        node._on_steering(c.steering_cmd_msg(ns, max(-0.5, min(0.5, pp(o.x, o.y, o.yaw, o.vx).steer))))
-        node._on_pedals(c.pedal_cmd_msg(ns, *pi.update(v, o.vx, 0.1)))
+        node._on_steering(steering_cmd_msg(ns, max(-0.5, min(0.5, pp(o.x, o.y, o.yaw, o.vx).steer))))
+        node._on_pedals(pedal_cmd_msg(ns, *pi.update(v, o.vx, 0.1)))
         node._step()
     assert node.sim.observation.vx > 0.97 * v and not node.failsafe.active
     moving, off = [], []
@@ -231,7 +231,7 @@ def test_pi_and_simulator_report_their_failsafe_on_diagnostics(make):
     pi.health.pub.publish = lambda m: got.extend(m.status)
     pi.pub.publish = lambda m: None
     pi._on_odom(odom(0, vx=5.0))
-    pi._on_v_des(c.v_des_msg(0, 5.0))
+    pi._on_v_des(v_des_msg(0, 5.0))
     for k in range(1, 8):
         pi._on_odom(odom(k * 100_000_000, vx=5.0))
     assert got[0].level == DiagnosticStatus.OK and pi.health.pub.topic_name == "/diagnostics"
@@ -241,16 +241,16 @@ def test_pi_and_simulator_report_their_failsafe_on_diagnostics(make):
     sim = make(VehicleSimulatorNode, start_v=5.0, publish_ground_truth=False)
     seen = []
     sim.health.pub.publish = lambda m: seen.extend(m.status)
-    sim._on_steering(c.steering_cmd_msg(sim.now_ns, 0.0))
-    sim._on_pedals(c.pedal_cmd_msg(sim.now_ns, 0.1, 0.0))
+    sim._on_steering(steering_cmd_msg(sim.now_ns, 0.0))
+    sim._on_pedals(pedal_cmd_msg(sim.now_ns, 0.1, 0.0))
     sim._step()
     assert seen[-1].level == DiagnosticStatus.OK
     for _ in range(7):                                    # no commands for 0.7 s (command_timeout 0.5)
         sim._step()
     assert seen[-1].level == DiagnosticStatus.WARN and seen[-1].message == "failsafe: stale pedals and steering"
     assert values(seen[-1]) == {"stale_pedals": "1", "stale_steering": "1"}
-    sim._on_steering(c.steering_cmd_msg(sim.now_ns, 0.0))
-    sim._on_pedals(c.pedal_cmd_msg(sim.now_ns, 0.0, 0.2))
+    sim._on_steering(steering_cmd_msg(sim.now_ns, 0.0))
+    sim._on_pedals(pedal_cmd_msg(sim.now_ns, 0.0, 0.2))
     sim._step()
     assert seen[-1].level == DiagnosticStatus.OK
 

@@ -15,7 +15,16 @@ from rclpy.parameter import Parameter
 
 from dpm_ros.control.pi import PISpeedController
 from dpm_ros.control.profile import load_profile
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.messages import (
+    ns_to_stamp,
+    pedal_cmd_msg,
+    pedals_from_msg,
+    stamp_to_ns,
+    steering_cmd_msg,
+    steering_from_msg,
+    v_des_from_msg,
+    v_des_msg,
+)
 from dpm_ros.nodes.pi_controller import PIControllerNode
 from dpm_ros.nodes.profile_driver import ProfileDriverNode
 
@@ -32,17 +41,17 @@ class Recorder:
 
 def odom(k: int, vx: float) -> Odometry:
     msg = Odometry()
-    msg.header.stamp = c.ns_to_stamp(k * MS100)
+    msg.header.stamp = ns_to_stamp(k * MS100)
     msg.twist.twist.linear.x = vx
     return msg
 
 
 def v_des(k: int, v: float):
-    return c.v_des_msg(k * MS100, v)
+    return v_des_msg(k * MS100, v)
 
 
 def pedals(rec: Recorder) -> list[tuple[int, float, float]]:
-    return [(c.stamp_to_ns(m.header.stamp) // MS100, *c.pedals_from_msg(m)) for m in rec.msgs]
+    return [(stamp_to_ns(m.header.stamp) // MS100, *pedals_from_msg(m)) for m in rec.msgs]
 
 
 @pytest.fixture()
@@ -170,9 +179,9 @@ def test_profile_driver_answers_each_stamp_relative_to_the_first(context, tmp_pa
         for k in (30, 35, 35, 40, 50, 51):  # starts at 3.0 s; 3.5 s repeated
             node._on_odom(odom(k, 0.0))
         taus = [0.0, 0.5, 0.5, 1.0, 2.0]
-        assert [c.stamp_to_ns(m.header.stamp) // MS100 for m in node.pub_steer.msgs] == [30, 35, 35, 40, 50]
-        assert [c.steering_from_msg(m) for m in node.pub_steer.msgs] == [prof(t)[0] for t in taus]
-        assert [c.v_des_from_msg(m) for m in node.pub_vdes.msgs] == [prof(t)[1] for t in taus]
+        assert [stamp_to_ns(m.header.stamp) // MS100 for m in node.pub_steer.msgs] == [30, 35, 35, 40, 50]
+        assert [steering_from_msg(m) for m in node.pub_steer.msgs] == [prof(t)[0] for t in taus]
+        assert [v_des_from_msg(m) for m in node.pub_vdes.msgs] == [prof(t)[1] for t in taus]
         assert node.finished.done()  # exit_when_done: stops after the answer at the end
     finally:
         node.destroy_node()
@@ -185,13 +194,13 @@ def test_simulator_ignores_out_of_order_commands(context):
     node = VehicleSimulatorNode(context=context, parameter_overrides=[Parameter("mode", value="lockstep")])
     try:
         node._offset_ns = 10 * MS100  # sim time 1.0 s: the commands below answer published states
-        node._on_steering(c.steering_cmd_msg(5 * MS100, 0.1))
-        node._on_steering(c.steering_cmd_msg(3 * MS100, -0.2))  # late
+        node._on_steering(steering_cmd_msg(5 * MS100, 0.1))
+        node._on_steering(steering_cmd_msg(3 * MS100, -0.2))  # late
         assert node.steer == pytest.approx(0.1) and node.cmd_stamp["steering"] == 5 * MS100
-        node._on_pedals(c.pedal_cmd_msg(5 * MS100, 0.4, 0.0))
-        node._on_pedals(c.pedal_cmd_msg(4 * MS100, 0.0, 1.0))  # late
+        node._on_pedals(pedal_cmd_msg(5 * MS100, 0.4, 0.0))
+        node._on_pedals(pedal_cmd_msg(4 * MS100, 0.0, 1.0))  # late
         assert (node.throttle, node.brake) == (pytest.approx(0.4), 0.0)
-        node._on_steering(c.steering_cmd_msg(6 * MS100, float("nan")))  # bad value: rejected too
+        node._on_steering(steering_cmd_msg(6 * MS100, float("nan")))  # bad value: rejected too
         assert node.steer == pytest.approx(0.1)
     finally:
         node.destroy_node()

@@ -13,7 +13,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 
 from dpm_ros.control.pi import PIGains
-from dpm_ros.nodes.common import NodeConfigError, ParameterError
+from dpm_ros.nodes.errors import NodeConfigError, ParameterError
 from dpm_ros.nodes.pi_controller import PIControllerNode
 from dpm_ros.nodes.profile_driver import ProfileDriverNode
 from dpm_ros.nodes.vehicle_simulator import VehicleSimulatorNode

@@ -11,7 +11,7 @@ def test_pi_node_brakes_once_per_episode_under_a_jittering_v_des(make):
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
 
-    from dpm_ros.nodes import common as c
+    from dpm_ros.nodes.messages import ns_to_stamp
     from dpm_ros.nodes.pi_controller import PIControllerNode
 
     node = make(PIControllerNode, trigger="odom")
@@ -24,11 +24,11 @@ def test_pi_node_brakes_once_per_episode_under_a_jittering_v_des(make):
         lag = (450 if k % 2 else 550) * MS
         if now - lag > 0:
             v = TwistStamped()
-            v.header.stamp = c.ns_to_stamp(now - lag)
+            v.header.stamp = ns_to_stamp(now - lag)
             v.twist.linear.x = 5.0
             node._on_v_des(v)
         odom = Odometry()
-        odom.header.stamp = c.ns_to_stamp(now)
+        odom.header.stamp = ns_to_stamp(now)
         odom.pose.pose.orientation.w = 1.0
         odom.twist.twist.linear.x = 5.0
         node._on_odom(odom)

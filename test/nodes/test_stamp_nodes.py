@@ -10,7 +10,16 @@ from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 
 from dpm_ros.control.pi import PISpeedController
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.messages import (
+    ns_to_stamp,
+    pedal_cmd_msg,
+    pedals_from_msg,
+    stamp_to_ns,
+    steering_cmd_msg,
+    steering_from_msg,
+    v_des_from_msg,
+    v_des_msg,
+)
 
 DT = 100_000_000
 FAR = 10**6 * 10**9
@@ -25,12 +34,12 @@ class Recorder:
         self.msgs.append(msg)
 
     def stamps(self):
-        return [c.stamp_to_ns(m.header.stamp) for m in self.msgs]
+        return [stamp_to_ns(m.header.stamp) for m in self.msgs]
 
 
 def odom(ns: int, vx: float = 2.0, x: float = 0.0) -> Odometry:
     m = Odometry()
-    m.header.stamp = c.ns_to_stamp(ns)
+    m.header.stamp = ns_to_stamp(ns)
     m.pose.pose.position.x = x
     m.pose.pose.orientation.w = 1.0
     m.twist.twist.linear.x = vx
@@ -63,12 +72,12 @@ def test_pi_refuses_a_future_odometry_and_keeps_answering(nodes):
     node.pub = Recorder()
     for k in range(3):
         node._on_odom(odom(k * DT))
-        node._on_v_des(c.v_des_msg(k * DT, 5.0))
+        node._on_v_des(v_des_msg(k * DT, 5.0))
     node._on_odom(odom(2 * DT + FAR))
-    node._on_v_des(c.v_des_msg(2 * DT + FAR, 5.0))
+    node._on_v_des(v_des_msg(2 * DT + FAR, 5.0))
     for k in range(3, 6):
         node._on_odom(odom(k * DT))
-        node._on_v_des(c.v_des_msg(k * DT, 5.0))
+        node._on_v_des(v_des_msg(k * DT, 5.0))
     assert node.pub.stamps() == [k * DT for k in range(6)]
     assert node.odom_in.gate.refused == 1
 
@@ -80,13 +89,13 @@ def test_pi_restarts_on_a_backward_jump(nodes):
     node.pub = Recorder()
     for k in range(40):                               # 4 s of a first run
         node._on_odom(odom(k * DT, vx=1.0))
-        node._on_v_des(c.v_des_msg(k * DT, 5.0))
+        node._on_v_des(v_des_msg(k * DT, 5.0))
     n_before = len(node.pub.msgs)
     ref = PISpeedController(node.controller.gains)    # fresh integrator, first dt = 1/rate_hz
     for k in range(3):                                # the simulator restarted at 0
         node._on_odom(odom(k * DT, vx=1.0))
-        node._on_v_des(c.v_des_msg(k * DT, 5.0))
-    new = [c.pedals_from_msg(m) for m in node.pub.msgs[n_before:]]
+        node._on_v_des(v_des_msg(k * DT, 5.0))
+    new = [pedals_from_msg(m) for m in node.pub.msgs[n_before:]]
     assert node.pub.stamps()[n_before:] == [0, DT, 2 * DT]
     assert new == [ref.update(5.0, 1.0, 0.1) for _ in range(3)]
 
@@ -97,13 +106,13 @@ def test_simulator_refuses_commands_stamped_ahead_of_its_time(nodes):
 
     node = nodes(VehicleSimulatorNode, mode="lockstep")
     node._offset_ns = 50 * DT                          # sim time 5.0 s
-    node._on_steering(c.steering_cmd_msg(50 * DT, 0.1))
-    node._on_steering(c.steering_cmd_msg(50 * DT + FAR, 0.3))    # answers no published state
+    node._on_steering(steering_cmd_msg(50 * DT, 0.1))
+    node._on_steering(steering_cmd_msg(50 * DT + FAR, 0.3))    # answers no published state
     assert node.steer == pytest.approx(0.1) and node.cmd_stamp["steering"] == 50 * DT
-    node._on_pedals(c.pedal_cmd_msg(50 * DT + FAR, 1.0, 0.0))
+    node._on_pedals(pedal_cmd_msg(50 * DT + FAR, 1.0, 0.0))
     assert node.cmd_stamp["pedals"] == -1
     node._offset_ns = 51 * DT
-    node._on_steering(c.steering_cmd_msg(51 * DT, -0.2))         # the next one is taken
+    node._on_steering(steering_cmd_msg(51 * DT, -0.2))         # the next one is taken
     assert node.steer == pytest.approx(-0.2) and node.cmd_stamp["steering"] == 51 * DT
 
 
@@ -123,7 +132,7 @@ def test_profile_driver_refuses_future_odometry_and_restarts_on_a_jump_back(node
     node._on_odom(odom(5 * DT))
     assert node.pub_vdes.stamps() == [0, 10 * DT, 20 * DT, 30 * DT, 0, 5 * DT]
     prof = load_profile(f)
-    assert [c.v_des_from_msg(m) for m in node.pub_vdes.msgs[-2:]] == [prof(0.0)[1], prof(0.5)[1]]
+    assert [v_des_from_msg(m) for m in node.pub_vdes.msgs[-2:]] == [prof(0.0)[1], prof(0.5)[1]]
 
 
 def test_maneuver_driver_restarts_on_a_jump_back(nodes):
@@ -133,13 +142,13 @@ def test_maneuver_driver_restarts_on_a_jump_back(nodes):
     node.pub_steer, node.pub_vdes = Recorder(), Recorder()
     for k in range(30):
         node._on_odom(odom(k * DT))
-    first = [c.steering_from_msg(m) for m in node.pub_steer.msgs[:5]]
+    first = [steering_from_msg(m) for m in node.pub_steer.msgs[:5]]
     node._on_odom(odom(30 * DT + FAR))
     assert len(node.pub_steer.msgs) == 30
     for k in range(5):                                # a restarted run: the same maneuver again
         node._on_odom(odom(k * DT))
     assert node.pub_steer.stamps()[30:] == [k * DT for k in range(5)]
-    assert [c.steering_from_msg(m) for m in node.pub_steer.msgs[30:]] == first
+    assert [steering_from_msg(m) for m in node.pub_steer.msgs[30:]] == first
 
 
 # ---- estimator and controller ----------------------------------------------------------------
@@ -171,7 +180,7 @@ def test_controller_refuses_future_odometry_and_restarts_on_a_jump_back(nodes):
     node._on_odom(odom(0, vx=5.0))
     node._on_odom(odom(DT, vx=5.0, x=0.5))
     assert node.pub_steer.stamps()[12:] == [0, DT]
-    assert all(math.isfinite(c.steering_from_msg(m)) for m in node.pub_steer.msgs)
+    assert all(math.isfinite(steering_from_msg(m)) for m in node.pub_steer.msgs)
     counts = {kv.key: kv.value for kv in node.pub_diag.msgs[-1].status[0].values}
     assert (counts["refused_stamps"], counts["time_jumps"], counts["skipped_odometry"]) == ("1", "1", "0")
 

@@ -14,7 +14,7 @@ from dpm_ros.graph.env import isolated_ros_env
 NODE = """
 import sys, time
 from rclpy.node import Node
-from dpm_ros.nodes.common import run_node
+from dpm_ros.nodes.lifecycle import run_node
 
 class Stubborn(Node):
     def __init__(self):
@@ -47,7 +47,7 @@ DONE_NODE = """
 import os, signal, sys, time
 import rclpy
 from rclpy.node import Node
-from dpm_ros.nodes.common import run_node
+from dpm_ros.nodes.lifecycle import run_node
 
 class Done(Node):
     def __init__(self):

@@ -1,4 +1,4 @@
-"""Message conversion helpers and parameter specs of dpm_ros.nodes.common (no ROS graph needed)."""
+"""The message builders and parsers of dpm_ros.nodes.messages (no ROS graph needed)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,36 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
-from dpm_ros.nodes import common as c
+from dpm_ros.nodes.errors import CommandError
+from dpm_ros.nodes.messages import (
+    GROUND_TRUTH_TYPES,
+    PEDAL_CLIP_TOLERANCE,
+    Actuators,
+    actuators_from_msg,
+    actuators_msg,
+    ground_truth_msgs,
+    ns_to_stamp,
+    odometry_msg,
+    pedal_cmd_msg,
+    pedals_from_msg,
+    quaternion_to_yaw,
+    sec_to_ns,
+    stamp_to_ns,
+    state_from_odometry,
+    status_dict,
+    steering_cmd_msg,
+    steering_from_msg,
+    v_des_from_msg,
+    v_des_msg,
+    yaw_to_quaternion,
+)
+from dpm_ros.nodes.topics import (
+    TOPIC_GT_FRONT_WRENCH,
+    TOPIC_GT_REAR_WRENCH,
+    TOPIC_GT_SLIP,
+    TOPIC_GT_STATUS,
+    TOPIC_GT_WHEELS,
+)
 from dpm_ros.vehicle import VehicleObservation
 
 
@@ -29,75 +58,75 @@ def make_obs(**over) -> VehicleObservation:
 
 def joints(names, positions, ns=0) -> JointState:
     msg = JointState(name=list(names), position=[float(p) for p in positions])
-    msg.header.stamp = c.ns_to_stamp(ns)
+    msg.header.stamp = ns_to_stamp(ns)
     return msg
 
 
 # ---- stamps and orientation -----------------------------------------------------------------
 @pytest.mark.parametrize("t", [0.0, 0.1, 1.7, 12345.6789, 3600.0 + 0.1 * 7])
 def test_stamp_round_trip_is_exact_in_ns(t):
-    ns = c.sec_to_ns(t)
-    assert c.stamp_to_ns(c.ns_to_stamp(ns)) == ns
+    ns = sec_to_ns(t)
+    assert stamp_to_ns(ns_to_stamp(ns)) == ns
     assert abs(ns * 1e-9 - t) < 1e-9
 
 
 def test_stamp_rejects_negative():
     with pytest.raises(ValueError, match=">= 0"):
-        c.ns_to_stamp(-1)
+        ns_to_stamp(-1)
 
 
 def test_sim_steps_map_to_distinct_integer_stamps():
-    assert [c.sec_to_ns(round(k * 0.1, 9)) for k in range(4)] == [0, 100_000_000, 200_000_000, 300_000_000]
+    assert [sec_to_ns(round(k * 0.1, 9)) for k in range(4)] == [0, 100_000_000, 200_000_000, 300_000_000]
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.5, -1.2, 3.0, -3.1, math.pi / 2])
 def test_yaw_quaternion_round_trip(yaw):
-    q = c.yaw_to_quaternion(yaw)
+    q = yaw_to_quaternion(yaw)
     assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0)
-    assert math.isclose(c.quaternion_to_yaw(q), yaw, abs_tol=1e-12)
+    assert math.isclose(quaternion_to_yaw(q), yaw, abs_tol=1e-12)
 
 
 # ---- observation -> messages ----------------------------------------------------------------
 def test_odometry_from_observation_follows_contract():
     obs = make_obs()
-    msg = c.odometry_msg(obs, c.sec_to_ns(obs.t))
+    msg = odometry_msg(obs, sec_to_ns(obs.t))
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 200_000_000)
     assert msg.header.frame_id == "map" and msg.child_frame_id == "base_link"
     assert (msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z) == (3.0, -4.0, 0.0)
     assert (msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z) == (7.0, -0.3, 0.2)
-    st = c.state_from_odometry(msg)
+    st = state_from_odometry(msg)
     assert st.t_ns == 1_200_000_000 and math.isclose(st.t, 1.2)
     assert (st.x, st.y, st.vx, st.vy, st.r) == (3.0, -4.0, 7.0, -0.3, 0.2)
     assert math.isclose(st.yaw, 2.5, abs_tol=1e-12)
 
 
 def test_actuators_carry_applied_values_and_gear():
-    msg = c.actuators_msg(make_obs(), 5)
+    msg = actuators_msg(make_obs(), 5)
     assert list(msg.name) == ["steering", "throttle", "brake", "gear"]
     assert list(msg.position) == [0.05, 0.4, 0.0, 3.0]
-    a = c.actuators_from_msg(msg)
-    assert a == c.Actuators(5, 0.05, 0.4, 0.0, 3)
+    a = actuators_from_msg(msg)
+    assert a == Actuators(5, 0.05, 0.4, 0.0, 3)
 
 
 def test_ground_truth_messages():
     obs = make_obs()
-    out = c.ground_truth_msgs(obs, 7, "six_corner")
-    assert set(out) == set(c.GROUND_TRUTH_TYPES)
+    out = ground_truth_msgs(obs, 7, "six_corner")
+    assert set(out) == set(GROUND_TRUTH_TYPES)
     for topic, msg in out.items():
-        assert isinstance(msg, c.GROUND_TRUTH_TYPES[topic])
-        assert c.stamp_to_ns(msg.header.stamp) == 7
-    front, rear = out[c.TOPIC_GT_FRONT_WRENCH], out[c.TOPIC_GT_REAR_WRENCH]
+        assert isinstance(msg, GROUND_TRUTH_TYPES[topic])
+        assert stamp_to_ns(msg.header.stamp) == 7
+    front, rear = out[TOPIC_GT_FRONT_WRENCH], out[TOPIC_GT_REAR_WRENCH]
     assert front.header.frame_id == "front_axle" and rear.header.frame_id == "rear_axle"
     assert (front.wrench.force.x, front.wrench.force.y, front.wrench.force.z) == (3.0, 11.0, 10100.0)
     assert (rear.wrench.force.x, rear.wrench.force.y, rear.wrench.force.z) == (7.0, 15.0, 8100.0)
-    slip = out[c.TOPIC_GT_SLIP].vector
+    slip = out[TOPIC_GT_SLIP].vector
     assert (slip.x, slip.y, slip.z) == (-0.02, -0.01, -0.04)
-    wheels = out[c.TOPIC_GT_WHEELS]
+    wheels = out[TOPIC_GT_WHEELS]
     assert list(wheels.name) == ["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"]
     assert list(wheels.velocity) == [19.0, 19.1, 19.2, 19.3]
     assert list(wheels.effort) == [100.0, 101.0, 102.0, 103.0]
     assert len(wheels.position) == 0
-    status = c.status_dict(out[c.TOPIC_GT_STATUS])
+    status = status_dict(out[TOPIC_GT_STATUS])
     assert status["track"] == "six_corner"
     assert float(status["gear"]) == 3.0 and float(status["shifting"]) == 1.0
     assert float(status["mu_rr"]) == 0.7 and float(status["slip_ratio_fr"]) == 0.2
@@ -112,14 +141,14 @@ def test_ground_truth_messages():
 
 # ---- commands -> floats ---------------------------------------------------------------------
 def test_command_round_trips():
-    assert c.steering_from_msg(c.steering_cmd_msg(3, -0.2)) == -0.2
-    assert c.pedals_from_msg(c.pedal_cmd_msg(3, 0.3, 0.0)) == (0.3, 0.0)
-    msg = c.v_des_msg(3, 8.5)
-    assert msg.header.frame_id == "base_link" and c.v_des_from_msg(msg) == 8.5
+    assert steering_from_msg(steering_cmd_msg(3, -0.2)) == -0.2
+    assert pedals_from_msg(pedal_cmd_msg(3, 0.3, 0.0)) == (0.3, 0.0)
+    msg = v_des_msg(3, 8.5)
+    assert msg.header.frame_id == "base_link" and v_des_from_msg(msg) == 8.5
 
 
 def test_pedals_looked_up_by_name_in_any_order():
-    assert c.pedals_from_msg(joints(["brake", "extra", "throttle"], [0.7, 5.0, 0.1])) == (0.1, 0.7)
+    assert pedals_from_msg(joints(["brake", "extra", "throttle"], [0.7, 5.0, 0.1])) == (0.1, 0.7)
 
 
 @pytest.mark.parametrize(
@@ -133,66 +162,19 @@ def test_pedals_looked_up_by_name_in_any_order():
     ],
 )
 def test_bad_pedal_commands_are_refused_with_reason(names, positions, match):
-    with pytest.raises(c.CommandError, match=match):
-        c.pedals_from_msg(joints(names, positions))
+    with pytest.raises(CommandError, match=match):
+        pedals_from_msg(joints(names, positions))
 
 
 def test_slightly_out_of_range_pedals_are_clipped():
-    tol = c.PEDAL_CLIP_TOLERANCE
-    assert c.pedals_from_msg(joints(["throttle", "brake"], [1.0 + tol / 2, -tol / 2])) == (1.0, 0.0)
+    tol = PEDAL_CLIP_TOLERANCE
+    assert pedals_from_msg(joints(["throttle", "brake"], [1.0 + tol / 2, -tol / 2])) == (1.0, 0.0)
 
 
 def test_bad_steering_and_v_des_refused():
-    with pytest.raises(c.CommandError, match="'steering' missing"):
-        c.steering_from_msg(joints(["wheel"], [0.0]))
-    with pytest.raises(c.CommandError, match="inf"):
-        c.steering_from_msg(joints(["steering"], [math.inf]))
-    with pytest.raises(c.CommandError, match="nan"):
-        c.v_des_from_msg(c.v_des_msg(0, math.nan))
-
-
-# ---- parameter specs ------------------------------------------------------------------------
-def test_param_spec_float_range_and_nan():
-    rate = c.ParamSpec("rate_hz", 10.0, "rate", lo=0.0, hi=100.0, lo_open=True)
-    assert rate.check(10) == (10.0, None)  # integers are accepted for floats
-    assert rate.check(0.0)[1] == "must be > 0.0, got 0.0"
-    assert rate.check(101.0)[1] == "must be <= 100.0, got 101.0"
-    assert "NaN" in rate.check(math.nan)[1]
-    assert "finite" in rate.check(math.inf)[1]
-    assert "number" in rate.check("fast")[1]
-    assert "number" in rate.check(True)[1]
-    mu = c.ParamSpec("mu", math.nan, "mu", lo=0.0, hi=2.0, lo_open=True, allow_nan=True)
-    value, reason = mu.check(math.nan)
-    assert reason is None and math.isnan(value)
-    assert mu.check(2.5)[1] == "must be <= 2.0, got 2.5"
-
-
-def test_param_spec_choices_arrays_and_bool():
-    mode = c.ParamSpec("mode", "realtime", "mode", choices=("realtime", "lockstep"))
-    assert mode.check("lockstep") == ("lockstep", None)
-    assert "one of realtime, lockstep" in mode.check("fast")[1]
-    arr = c.ParamSpec("corner_mu", [], "mu per corner", kind=c.FLOAT_ARRAY, lo=0.0, hi=2.0, lo_open=True)
-    assert arr.check([]) == ([], None)
-    assert arr.check([1, 0.5]) == ([1.0, 0.5], None)
-    assert arr.check([0.5, -1.0])[1] == "element 1 must be > 0.0, got -1.0"
-    names = c.ParamSpec("inputs", ["steering"], "inputs", choices=("steering", "pedals"))
-    assert names.kind == c.STR_ARRAY
-    assert "element 0 must be one of" in names.check(["wheel"])[1]
-    flag = c.ParamSpec("flag", True, "flag")
-    assert flag.kind == c.BOOL and "true or false" in flag.check(1)[1]
-
-
-def test_param_spec_refuses_bad_default_and_builds_descriptor():
-    with pytest.raises(ValueError, match="default"):
-        c.ParamSpec("x", -1.0, "x", lo=0.0)
-    d = c.ParamSpec("x", 1.0, "gain", lo=0.0, hi=2.0, unit="1/s", dynamic=False).descriptor()
-    assert d.read_only and d.dynamic_typing and "[1/s]" in d.description
-    assert d.floating_point_range[0].from_value == 0.0 and d.floating_point_range[0].to_value == 2.0
-    assert "[0.0, 2.0]" in d.additional_constraints
-
-
-def test_wants_help_only_before_ros_args():
-    assert c.wants_help(["node", "--help"])
-    assert c.wants_help(["node", "-h", "--ros-args"])
-    assert not c.wants_help(["node", "--ros-args", "-p", "x:=1"])
-    assert not c.wants_help(["node"])
+    with pytest.raises(CommandError, match="'steering' missing"):
+        steering_from_msg(joints(["wheel"], [0.0]))
+    with pytest.raises(CommandError, match="inf"):
+        steering_from_msg(joints(["steering"], [math.inf]))
+    with pytest.raises(CommandError, match="nan"):
+        v_des_from_msg(v_des_msg(0, math.nan))
