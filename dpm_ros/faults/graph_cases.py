@@ -46,7 +46,7 @@ def _profile(folder: Path, points: Sequence[tuple[float, float, float]], name: s
     return path
 
 
-def _odom_msg(ns: int, x: float = 0.0, vx: float = SPEED, vy: float = 0.0, r: float = 0.0):
+def odom_msg(ns: int, x: float = 0.0, vx: float = SPEED, vy: float = 0.0, r: float = 0.0):
     from nav_msgs.msg import Odometry
 
     from dpm_ros.nodes.messages import ns_to_stamp
@@ -113,7 +113,7 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
                                   "wait_for_subscribers": 4, "lockstep_timeout": 30.0})
         mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].t_ns >= 5 * 10**9, 120.0)
         bogus = (mon.odom[-1].t_ns if mon.odom else 0) + 10**6 * 10**9
-        inject.publish(_odom_msg(bogus, x=40.0))
+        inject.publish(odom_msg(bogus, x=40.0))
         mon.spin_until(lambda: not sim.running(), 180.0)
         mon.spin_for(0.5)
         odom = [r for r in unique_by_stamp(mon.odom) if r.t_ns != bogus]
@@ -156,7 +156,7 @@ class StandInSimulator:
         from dpm_ros.nodes.messages import clock_msg
 
         self.pub_clock.publish(clock_msg(ns))
-        self.pub_odom.publish(_odom_msg(ns, x=ns * 1e-9 * SPEED, **state))
+        self.pub_odom.publish(odom_msg(ns, x=ns * 1e-9 * SPEED, **state))
 
     def answered(self, ns: int, after: float) -> bool:
         return any(r.t_ns == ns and r.wall >= after for r in self.mon.steering_cmd) and \

@@ -12,12 +12,11 @@ import time
 from pathlib import Path
 
 from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
 
+from dpm_ros.faults.graph_cases import StandInSimulator, odom_msg
 from dpm_ros.graph.monitor import GraphMonitor, unique_by_stamp
 from dpm_ros.graph.processes import NodeGraph
-from dpm_ros.nodes.messages import clock_msg, ns_to_stamp
-from dpm_ros.nodes.topics import CLOCK_QOS, STATE_QOS, TOPIC_CLOCK, TOPIC_ODOM
+from dpm_ros.nodes.topics import STATE_QOS, TOPIC_ODOM
 from dpm_ros.paths import config_dir
 
 START_TIMEOUT = 60.0
@@ -34,16 +33,6 @@ def write_profile(folder: Path, v: float, duration: float) -> Path:
     path = folder / "cruise.yaml"
     path.write_text(f"name: cruise\npoints:\n  - [0.0, 0.0, {v}]\n  - [{duration}, 0.0, {v}]\n", encoding="utf-8")
     return path
-
-
-def odom_msg(ns: int, x: float = 0.0, vx: float = SPEED) -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id, msg.child_frame_id = "map", "base_link"
-    msg.pose.pose.position.x = x
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x = vx
-    return msg
 
 
 def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
@@ -87,32 +76,6 @@ def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
         assert "refused odometry stamped" in node.log() and "1 refused" in node.log(), node.log()
 
 
-class FakeSimulator:
-    """The test process as a lockstep simulator: /clock + odometry, waits for the answers, re-sends."""
-
-    def __init__(self, mon: GraphMonitor) -> None:
-        self.mon = mon
-        self.pub_odom = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
-        self.pub_clock = mon.create_publisher(Clock, TOPIC_CLOCK, CLOCK_QOS)
-
-    def send(self, ns: int) -> None:
-        self.pub_clock.publish(clock_msg(ns))
-        self.pub_odom.publish(odom_msg(ns, x=ns * 1e-9 * SPEED))
-
-    def answered(self, ns: int, after: float) -> bool:
-        return any(r.t_ns == ns and r.wall >= after for r in self.mon.steering_cmd) and \
-            any(r.t_ns == ns and r.wall >= after for r in self.mon.pedal_cmd)
-
-    def step(self, ns: int, timeout: float) -> float | None:
-        """Publish ``ns`` (re-sent every 0.1 s) until both answers for it are in; the wall latency."""
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < timeout:
-            self.send(ns)
-            if self.mon.spin_until(lambda: self.answered(ns, t0), timeout=0.1):
-                return time.monotonic() - t0
-        return None
-
-
 def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
     """SMPPI controller + PI against the test process as simulator.  (1) lockstep for 1 s; (2) a
     burst of odometry at 10x the rate for 3 s; (3) back at 10 Hz, the first state is answered within
@@ -120,7 +83,7 @@ def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
     simulator): the nodes reset their histories and answer the new timeline."""
     ctrl_params = {"compile": False, "samples": 512, "track": "flat_ground", "publish_track": False}
     with GraphMonitor(topics=("steering_cmd", "pedal_cmd")) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
-        fake = FakeSimulator(mon)
+        fake = StandInSimulator(mon)
         ctrl = graph.start("smppi_controller", params_files=[config("smppi_controller.yaml")], params=ctrl_params)
         pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
         assert mon.wait_for_publishers(("steering_cmd", "pedal_cmd"), timeout=START_TIMEOUT), graph.logs()

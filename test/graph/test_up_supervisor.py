@@ -13,93 +13,30 @@ import os
 import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-import yaml
 
+from dpm_ros.faults.up_process import (
+    START_TIMEOUT,
+    STOP_TIMEOUT,
+    UpProcess,
+    alive,
+    dpm_ros_argv,
+)
+from dpm_ros.faults.up_process import write_up_config as write_config
 from dpm_ros.graph.env import environment, pick_domain_id
 
-START_TIMEOUT = 240.0     # [s wall] four nodes import torch/rclpy at once on a loaded 2-core machine
-STOP_TIMEOUT = 60.0       # [s wall] up's own grace is 30 s per node group, all at once
 
-
-def write_config(tmp_path: Path, **extra) -> Path:
-    cfg = tmp_path / "up.yaml"
-    doc = {"track": "circle", "mu": 0.6, "controller": "dpmr", "mode": "lockstep", "duration": 0.0,
-           "controller_params": {"samples": 16, "horizon": 5, "compile": False}, **extra}
-    cfg.write_text(yaml.safe_dump(doc))
-    return cfg
-
-
-class Up:
-    """``dpm-ros up`` in its own session; stdout in a file; its nodes' pids from its 'started' lines."""
-
-    def __init__(self, tmp_path: Path, cfg: Path, env: dict | None = None, ignore_sigint: bool = False,
-                 args: tuple[str, ...] = ()) -> None:
-        self.out = tmp_path / "up.out"
-        self.logs = tmp_path / "logs"
-        exe = Path(sys.prefix) / "bin" / "dpm-ros"
-        argv = [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
-
-        def pre() -> None:
-            if ignore_sigint:
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-        with open(self.out, "w") as out:
-            self.proc = subprocess.Popen([*argv, "up", "--config", str(cfg), "--log-dir", str(self.logs), *args],
-                                         env=dict(os.environ if env is None else env), stdout=out,
-                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                         start_new_session=True, preexec_fn=pre)
-
-    def text(self) -> str:
-        return self.out.read_text(errors="replace")
+class Up(UpProcess):
+    """``dpm-ros up`` as the fault report runs it; a line that does not come is a test failure."""
 
     def wait_for(self, pattern: str, timeout: float = START_TIMEOUT, after: int = 0) -> re.Match:
-        deadline = time.monotonic() + timeout
-        while True:
-            m = re.compile(pattern).search(self.text(), after)
-            if m:
-                return m
-            assert self.proc.poll() is None or re.compile(pattern).search(self.text(), after), \
-                f"up exited {self.proc.returncode} before {pattern!r}:\n{self.text()[-4000:]}"
-            assert time.monotonic() < deadline, f"no {pattern!r} within {timeout:.0f} s:\n{self.text()[-4000:]}"
-            time.sleep(0.1)
-
-    def pids(self) -> dict[str, int]:
-        """label -> pid of every node up started (respawns included, latest last)."""
-        out: dict[str, list[int]] = {}
-        for label, pid in re.findall(r"(\w+) (?:\(pid |respawned \(pid )(\d+)\)", self.text()):
-            out.setdefault(label, []).append(int(pid))
-        return {k: v[-1] for k, v in out.items()}
-
-    def all_pids(self) -> set[int]:
-        return {int(p) for p in re.findall(r"\(pid (\d+)\)", self.text())}
-
-    def cleanup(self) -> None:
-        for pid in {self.proc.pid, *self.all_pids()}:     # process groups: each node leads its own
-            try:
-                os.killpg(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-        if self.proc.poll() is None:
-            self.proc.wait(10)
-
-
-def alive(pid: int) -> bool:
-    """A process or process group ``pid`` still exists (a zombie counts as gone)."""
-    try:
-        os.killpg(pid, 0)
-        return True
-    except ProcessLookupError:
-        pass
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except OSError:
-        return False
+        m = super().wait_for(pattern, timeout, after)
+        assert m is not None, \
+            f"no {pattern!r} within {timeout:.0f} s (up exit {self.proc.poll()}):\n{self.text()[-4000:]}"
+        return m
 
 
 def assert_nothing_left(up: Up) -> None:
@@ -246,10 +183,8 @@ def children(pid: int) -> set[int]:
 
 def test_collect_in_the_background_stops_every_node_on_sigterm(tmp_path):
     """Not only ``up``: a graph runner (``dpm-ros collect``) started as ``cmd &`` does (SIGINT ignored)."""
-    exe = Path(sys.prefix) / "bin" / "dpm-ros"
-    argv = [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
     with open(tmp_path / "collect.out", "w") as out:
-        proc = subprocess.Popen([*argv, "collect", "--out", str(tmp_path / "bags"), "--minutes", "5",
+        proc = subprocess.Popen([*dpm_ros_argv(), "collect", "--out", str(tmp_path / "bags"), "--minutes", "5",
                                  "--max-episodes", "1"], stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True,
                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
