@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( ($$$$ % 100) + 100 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo test bench clean data models
+.PHONY: install demo test test-long bench clean data models
 
 # Editable install (the code runs from this checkout); setup.py's editable_wheel also installs the ROS
 # layout into the venv (ament index marker, lib/dpm_ros/<node>, share/dpm_ros/...), so with
@@ -35,8 +35,13 @@ demo: $(STAMP)
 	$(VENV)/bin/dpm-ros demo
 
 test: $(STAMP)
-	@rc=0; $(VENV)/bin/python -m pytest -q test || rc=$$?; \
+	@rc=0; $(VENV)/bin/python -m pytest -q -m "not long" test || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+# Whole documented workflows and fresh installs (minutes each); CI runs them after `make test`.
+test-long: $(STAMP)
+	@rc=0; $(VENV)/bin/python -m pytest -q -m long test || rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test-long: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 bench: $(STAMP)
 	$(VENV)/bin/python -m pip install --quiet -e ".[bench]"

@@ -74,6 +74,7 @@ def test_prune_keeps_newest_and_never_foreign_folders(tmp_path):
     assert (tmp_path / "photos").is_dir() and all(p.is_dir() for p in made[3:])
 
 
+@pytest.mark.long
 def test_controller_compiles_into_the_model_cache(monkeypatch, tmp_path):
     """enable_compile points inductor at the model's folder before compiling and marks it afterwards."""
     from dpm_ros.mppi import controller as ctl_mod
@@ -97,6 +98,7 @@ def test_controller_compiles_into_the_model_cache(monkeypatch, tmp_path):
     assert ctl.compile_cache().warm
 
 
+@pytest.mark.long
 def test_second_process_loads_from_the_cache(tmp_path):
     """A real compile in one process, then a fresh process (empty /tmp) loads it from the cache folder."""
     script = textwrap.dedent("""

@@ -476,12 +476,14 @@ def simple_runs(request, tmp_path_factory):
     pool.shutdown(wait=True, cancel_futures=True)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("cmd", _group("simple"), ids=_slug)
 def test_simple(cmd, simple_runs):
     simple_runs[(cmd.doc, cmd.text)].result()
     GROUPS_RUN.add("simple")
 
 
+@pytest.mark.long
 def test_train_group(workdirs):
     """collect (plan, one short real episode) -> train (the sample bags as bags/train) -> evaluate."""
     cmds = _group("train")
@@ -492,6 +494,7 @@ def test_train_group(workdirs):
     GROUPS_RUN.add("train")
 
 
+@pytest.mark.long
 def test_external_simulator_group(workdirs):
     """msg_docs' `up --external` with every option, our simulator standing in for yours (realtime,
     /clock, the default topics of a copied config/interface.yaml); the recording holds its odometry."""
@@ -524,6 +527,7 @@ def test_external_simulator_group(workdirs):
     GROUPS_RUN.add("byo")
 
 
+@pytest.mark.long
 def test_bags_group(workdirs):
     """Recorders (SIGINT-stopped) around the documented vehicle_simulator; info, play (recorded by
     bag_recorder), bag_player, repair; msg_docs/bags.md's python block on bags/run1."""
@@ -614,6 +618,7 @@ def test_make_group():
     GROUPS_RUN.add("make")
 
 
+@pytest.mark.long
 def test_every_covered_command_ran():
     """The table's groups really run what it assigns them (after the groups above, in this session)."""
     wanted = {w.run for w in WAYS.values() if w.run and w.run != "elsewhere"}

@@ -149,6 +149,7 @@ def test_readme_block_is_the_workflow():
     assert "--external" in up and "--report" in up and "--set" in up and "--controller dpmr" in up
 
 
+@pytest.mark.long
 def test_two_surfaces_train_one_model(byov):
     root, res = byov
     for surface in ("dry", "wet"):
@@ -159,6 +160,7 @@ def test_two_surfaces_train_one_model(byov):
     assert (root / "models" / "my_car" / "dpm.pt").is_file()
 
 
+@pytest.mark.long
 def test_calibration_sits_next_to_the_model_and_the_estimator_uses_it(byov):
     root, res = byov
     cal = yaml.safe_load((root / "models" / "my_car" / "dpm.calibration.yaml").read_text())
@@ -168,6 +170,7 @@ def test_calibration_sits_next_to_the_model_and_the_estimator_uses_it(byov):
     assert f"C_α,th {cal['c_alpha_threshold']:g} N/rad (from {root}/models/my_car/dpm.calibration.yaml)" in log, log[-2000:]
 
 
+@pytest.mark.long
 def test_drive_is_scored_from_odometry(byov):
     root, res = byov
     rep = yaml.safe_load((root / "runs" / "my_car" / "report.json").read_text())

@@ -24,6 +24,9 @@ from pathlib import Path
 
 import pytest
 
+#: fresh venvs with real pip installs: minutes; `make test-long` (CI) runs them
+pytestmark = pytest.mark.long
+
 PKG = "dpm_ros"
 MODES = ("pip", "editable")
 PROBE = "edited-in-the-source-tree-after-installing"
