@@ -80,6 +80,13 @@ WAYS: dict[str, Way] = {
         Way("simple", WHY_BENCH, subs=(("--K 256,1024,2048", "--K 16"),), add=BENCH_SMALL, makes=("bench_ctrl.json",)),
     "dpm-ros bench controller --json ctrl.json":
         Way("simple", WHY_BENCH, add=("--K", "16", *BENCH_SMALL), makes=("ctrl.json",)),
+    "dpm-ros bench faults --json results/faults/faults.json --report results/faults/README.md":
+        Way("simple", "the node-start group only (the whole report takes ~15 min; its cases are tests too)",
+            add=("--group", "nodes", "--only", "pi_controller"), expect="cases pass",
+            makes=("results/faults/faults.json", "results/faults/README.md"), timeout=300.0),
+    "dpm-ros bench faults --group files,nodes --only model":
+        Way("simple", "as documented (hostile model files through the nodes and evaluate)", expect="cases pass",
+            timeout=400.0),
     "dpm-ros bench startup --json results/bench/startup.json":
         Way("simple", "torch.compile disabled (the real first compile takes minutes here): two node starts, the "
             "second finds the first's cache marker", add=("--next-starts", "1"),
