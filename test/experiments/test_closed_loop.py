@@ -9,7 +9,7 @@ import torch
 from dpm_ros.experiments.closed_loop import run_closed_loop
 from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
 from dpm_ros.models.defaults import load_default_model
-from dpm_ros.models.latent_estimator import LatentEstimator
+from dpm_ros.models.latent_estimator import LatentEstimator, configured_threshold
 from dpm_ros.mppi.settings import build_controller, load_controller_settings
 from dpm_ros.track import load_track
 
@@ -37,8 +37,10 @@ def test_dpmr_over_the_graph_equals_in_process():
                                                   estimator={}))
     v = load_controller_settings(overrides=ov)
     track = load_track("circle", mu=0.5)
-    ref = run_closed_loop(track, build_controller(v, track),
-                          LatentEstimator(load_default_model("dpm")[0], 110000.0), laps=1, max_time=3.0)
+    model = load_default_model("dpm")[0]
+    th = configured_threshold("dpm", model)                  # the node's rule: its yaml, else the calibration
+    assert th == pytest.approx(121630.2)                      # dpm_ros/models/default/dpm.calibration.yaml
+    ref = run_closed_loop(track, build_controller(v, track), LatentEstimator(model, th), laps=1, max_time=3.0)
     assert len(graph.log) == len(ref.log) == 30
     np.testing.assert_allclose(graph.log.column("yaw"), ref.log.column("yaw"), rtol=0, atol=1e-12)  # quaternion
     for col in ("x", "y", "vx", "vy", "r", "steer_cmd", "v_des", "throttle_cmd", "brake_cmd"):
