@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dpm_ros.models.calibration import CalibrationRule
-
-_D = CalibrationRule()
+#: the rule's defaults are CalibrationRule's; not imported here, because dpm_ros.models imports torch
+#: and every ``dpm-ros`` command builds this parser
+_RULE_DEFAULT = "default: dpm_ros.models.calibration.CalibrationRule"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,10 +23,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", type=Path, required=True, help="the fitted DPM file (e.g. models/my_car/dpm_seed0.pt)")
     p.add_argument("--data", type=Path, nargs="+", required=True,
                    help="dry-road (your highest-friction surface) bag folder(s) of the same car")
-    p.add_argument("--quantile", type=float, default=_D.quantile, help=f"quantile of Cα,r (default {_D.quantile})")
-    p.add_argument("--alpha-min", type=float, default=_D.alpha_min, help=f"[rad] lowest |α_r| used (default {_D.alpha_min})")
-    p.add_argument("--alpha-max", type=float, default=_D.alpha_max, help=f"[rad] highest |α_r| used (default {_D.alpha_max})")
-    p.add_argument("--min-speed", type=float, default=_D.min_speed, help=f"[m/s] lowest vx used (default {_D.min_speed})")
+    p.add_argument("--quantile", type=float, default=None, help=f"quantile of Cα,r ({_RULE_DEFAULT})")
+    p.add_argument("--alpha-min", type=float, default=None, help=f"[rad] lowest |α_r| used ({_RULE_DEFAULT})")
+    p.add_argument("--alpha-max", type=float, default=None, help=f"[rad] highest |α_r| used ({_RULE_DEFAULT})")
+    p.add_argument("--min-speed", type=float, default=None, help=f"[m/s] lowest vx used ({_RULE_DEFAULT})")
     p.set_defaults(func=run)
 
 
@@ -48,7 +48,11 @@ def run(args: argparse.Namespace) -> int:
     from dpm_ros.models.io import load_model
     from dpm_ros.provenance import command_line, git_commit
 
-    rule = CalibrationRule(args.quantile, args.alpha_min, args.alpha_max, args.min_speed)
+    from dpm_ros.models.calibration import CalibrationRule
+
+    given = {"quantile": args.quantile, "alpha_min": args.alpha_min, "alpha_max": args.alpha_max,
+             "min_speed": args.min_speed}
+    rule = CalibrationRule(**{k: v for k, v in given.items() if v is not None})
     if not args.model.is_file():
         raise ValueError(f"model file {args.model} does not exist")
     model, _ = load_model(args.model)

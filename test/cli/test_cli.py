@@ -70,3 +70,14 @@ def test_demo_replaces_only_its_own_output(tmp_path, capsys, monkeypatch):
     (old / "trajectory.png").write_bytes(b"png")
     demo._clear_previous_output(old)
     assert not old.exists()
+
+
+def test_building_the_cli_does_not_import_torch():
+    """Every ``dpm-ros`` command builds the whole parser: a subcommand importing torch at module level
+    made each one pay seconds (the hostile-file refusals too)."""
+    import subprocess
+    import sys
+
+    code = "import sys, dpm_ros.cli.main as m; m.build_parser(); print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stdout + out.stderr
