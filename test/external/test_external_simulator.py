@@ -49,6 +49,10 @@ def toy_params(**kw) -> dict:
             "odom_reliability": "best_effort", "speed_input": "v_des", **kw}
 
 
+#: the whole external workflow (collect -> train -> drive on wall time): minutes; `make test-long`
+pytestmark = pytest.mark.long
+
+
 @pytest.fixture(scope="module")
 def workflow(tmp_path_factory):
     """collect --external (toy sim, sim time) -> train DPM -> evaluate; returns the folder."""
