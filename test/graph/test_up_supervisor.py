@@ -29,6 +29,10 @@ from dpm_ros.faults.up_process import write_up_config as write_config
 from dpm_ros.graph.env import environment, pick_domain_id
 
 
+#: `dpm-ros up` started, signalled and killed as a subprocess seven times: minutes; `make test-long`
+pytestmark = pytest.mark.long
+
+
 class Up(UpProcess):
     """``dpm-ros up`` as the fault report runs it; a line that does not come is a test failure."""
 
