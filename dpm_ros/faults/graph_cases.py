@@ -112,7 +112,8 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
                           params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration,
                                   "wait_for_subscribers": 4, "lockstep_timeout": 30.0})
         mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].t_ns >= 5 * 10**9, 120.0)
-        bogus = (mon.odom[-1].t_ns if mon.odom else 0) + 10**6 * 10**9
+        t_inject = mon.odom[-1].t_ns if mon.odom else 0
+        bogus = t_inject + 10**6 * 10**9
         inject.publish(odom_msg(bogus, x=40.0))
         mon.spin_until(lambda: not sim.running(), 180.0)
         mon.spin_for(0.5)
@@ -122,7 +123,7 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
     written = set(_bag_stamps(bag, "/vehicle/odom")) - {bogus}
     expected = set(range(0, round(duration * 1e9) + 1, DT_NS))
     received = {r.t_ns for r in odom}
-    after = [r.vx for r in odom if r.t_ns >= bogus - 10**15 + 3 * 10**9]
+    after = [r.vx for r in odom if r.t_ns >= t_inject + 3 * 10**9]
     v_min = min(after) if after else math.nan
     sim_log = logs.get("vehicle_simulator", "")
     frozen = "out-of-order" in sim_log or "stepping with the held command" in sim_log
