@@ -26,15 +26,15 @@ HUGE = (2**64 - 1, 2**63 - 1, 2**62, 2**40, 2**32 - 1, 2**31, 10**9)
 
 def _fields_bag(data: bytes) -> list[tuple[int, str]]:
     """Offsets of declared lengths in an MCAP file: every record length, and each chunk's sizes."""
-    out, off = [], 8
-    while off + 9 <= len(data):
-        op, length = struct.unpack_from("<BQ", data, off)
+    from dpm_ros.faults.hostile import CHUNK, records
+
+    out = []
+    for op, off, _ in records(data):
         out.append((off + 1, "<Q"))
-        if op == 0x06:  # chunk: start, end, uncompressed size, crc, compression length, name, data length
+        if op == CHUNK:  # chunk: start, end, uncompressed size, crc, compression length, name, data length
             out += [(off + 9 + 16, "<Q"), (off + 9 + 28, "<I")]
             name_len = struct.unpack_from("<I", data, off + 9 + 28)[0]
             out.append((off + 9 + 32 + name_len, "<Q"))
-        off += 9 + length
     return out
 
 
