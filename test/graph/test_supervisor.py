@@ -83,6 +83,7 @@ def test_respawn_policy_from_config():
 
 def test_stop_signals_raise_once_even_when_sigint_was_ignored():
     saved = signal.signal(signal.SIGINT, signal.SIG_IGN)          # as a shell's `cmd &` starts it
+    saved_hup = signal.signal(signal.SIGHUP, signal.SIG_DFL)      # not under nohup: that case is its own test
     try:
         stops = StopSignals().install()
         try:
@@ -99,6 +100,7 @@ def test_stop_signals_raise_once_even_when_sigint_was_ignored():
         assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, saved)
+        signal.signal(signal.SIGHUP, saved_hup)
 
 
 def test_stop_signals_leave_an_ignored_sighup_alone():
