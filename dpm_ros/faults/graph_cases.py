@@ -106,7 +106,7 @@ def future_stamp(work: Path, env: Mapping[str, str]) -> FaultResult:
         pi = graph.start("pi_controller", params_files=[_config("pi_controller.yaml")])
         drv = graph.start("profile_driver", params_files=[_config("profile_driver.yaml")],
                           params={"profile": str(profile)})
-        if not mon.spin_until(lambda: inject.get_subscription_count() >= 3, 120.0):   # PI, driver, recorder
+        if not mon.wait_for_matched(inject, ("pi_controller", "profile_driver", "bag_recorder"), 120.0):
             raise RuntimeError(f"the graph did not come up; logs in {graph.log_dir}")
         sim = graph.start("vehicle_simulator", params_files=[_config("vehicle_simulator.yaml")],
                           params={"mode": "lockstep", "track": "flat_ground", "max_duration": duration,

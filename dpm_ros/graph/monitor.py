@@ -312,8 +312,24 @@ class GraphMonitor(Node):
         return self.spin_until(lambda: all(s.get_publisher_count() >= count for s in subs), timeout)
 
     def wait_for_subscribers(self, publisher: Any, count: int = 1, timeout: float = 10.0) -> bool:
-        """Wait until ``publisher`` (made with ``self.create_publisher``) has ``count`` matched readers."""
+        """Wait until ``publisher`` (made with ``self.create_publisher``) has ``count`` matched readers.
+
+        The count includes this monitor's own subscription on the topic, when it records it."""
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout)
+
+    def wait_for_matched(self, publisher: Any, nodes: Iterable[str], timeout: float = 10.0) -> bool:
+        """Wait until every node named in ``nodes`` subscribes ``publisher``'s topic and ``publisher`` is
+        matched by every reader on it (this monitor's own included): what it publishes next reaches them all.
+
+        A bare count is not enough: the monitor's own reader counts too, so ``count = len(nodes)``
+        passes with one of the targets still unmatched (the message then never reaches it)."""
+        topic, want = publisher.topic_name, set(nodes)
+
+        def matched() -> bool:
+            readers = self.get_subscriptions_info_by_topic(topic)
+            return want <= {i.node_name for i in readers} and publisher.get_subscription_count() >= len(readers)
+
+        return self.spin_until(matched, timeout)
 
     # ---- lifetime -----------------------------------------------------------------------------
     def close(self) -> None:

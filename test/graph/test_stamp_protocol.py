@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import pytest
 from nav_msgs.msg import Odometry
 
 from dpm_ros.faults.graph_cases import StandInSimulator, odom_msg
@@ -50,7 +51,9 @@ def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
         pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
         drv = graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
                           params={"profile": str(profile)})
-        assert mon.wait_for_subscribers(inject, 2, timeout=START_TIMEOUT), graph.logs()   # PI and driver
+        # every reader of vehicle/odom matched by the injector (PI, driver and this monitor): a count of 2
+        # passed with the monitor and one node matched, and the other node never got the injection
+        assert mon.wait_for_matched(inject, ("pi_controller", "profile_driver"), timeout=START_TIMEOUT), graph.logs()
         assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].t_ns >= 5 * 10**9, timeout=RUN_TIMEOUT), \
             graph.logs()
         t_inject = mon.odom[-1].t_ns
@@ -74,6 +77,23 @@ def test_future_stamped_odometry_does_not_stop_a_lockstep_loop(tmp_path):
     assert len(after) > 50 and min(after) > SPEED - 0.5, f"speed fell after the injection: {min(after):.2f} m/s"
     for node in (pi, drv):
         assert "refused odometry stamped" in node.log() and "1 refused" in node.log(), node.log()
+
+
+@pytest.mark.long
+def test_injector_waits_for_every_target_not_a_count(tmp_path):
+    """Why the future-stamp test waits with ``wait_for_matched``: the monitor's own odometry reader
+    counts as a match, so "2 subscribers" held with the PI alone up, and an injection then never
+    reached the driver (the flaky CI run: no "refused odometry stamped" in one node's log)."""
+    with GraphMonitor(topics=("odom",)) as mon, NodeGraph(log_dir=tmp_path / "logs") as graph:
+        inject = mon.create_publisher(Odometry, TOPIC_ODOM, STATE_QOS)
+        graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
+        assert mon.wait_for_subscribers(inject, 2, timeout=START_TIMEOUT), graph.logs()   # monitor + PI
+        assert not mon.wait_for_matched(inject, ("pi_controller", "profile_driver"), timeout=1.0)
+        graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
+                    params={"profile": str(write_profile(tmp_path, SPEED, 5.0))})
+        assert mon.wait_for_matched(inject, ("pi_controller", "profile_driver"), timeout=START_TIMEOUT), graph.logs()
+        assert inject.get_subscription_count() >= 3
+        graph.stop_all()
 
 
 def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
