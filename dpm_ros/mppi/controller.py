@@ -13,6 +13,7 @@ and v_des ramps down at ``fallback_decel`` (the safe stop through the PI, see
 from __future__ import annotations
 
 import math
+import time
 from collections import Counter
 from dataclasses import dataclass
 
@@ -20,6 +21,7 @@ import numpy as np
 import torch
 
 from dpm_ros.control.history import StateHistory
+from dpm_ros.mppi.anytime import AnytimePolicy
 from dpm_ros.mppi.config import SMPPIConfig
 from dpm_ros.mppi.costs import CostFunction
 from dpm_ros.mppi.risk import RiskSpeedLaw
@@ -66,6 +68,23 @@ class DrivingController:
         self._v_ref_prev: float | None = None
         self.fallback_decel = float(fallback_decel)
         self.fallbacks: Counter[str] = Counter({name: 0 for name in FALLBACKS})
+        # realtime only (trigger timer): K per plan from the measured cycle; None = always config.samples
+        self.anytime: AnytimePolicy | None = None
+        self._clock = time.perf_counter
+
+    # ---- deadline keeping (realtime only; dpm_ros.mppi.anytime) --------------------------------------
+    def enable_anytime(self, policy: AnytimePolicy, clock=time.perf_counter) -> None:
+        """Plan with the policy's K from now on, timing each step with ``clock`` (tests: a fake one).
+
+        Call it before :meth:`enable_compile` / :meth:`warm_up`, so every rung is compiled at start."""
+        if policy.samples != self.smppi.config.samples:
+            raise ValueError(f"anytime policy for K={policy.samples}, controller has K={self.smppi.config.samples}")
+        self.anytime = policy
+        self._clock = clock
+
+    def k_ladder(self) -> tuple[int, ...]:
+        """Every K a plan may use: the policy's rungs, or just ``samples`` (what the warm-up compiles)."""
+        return self.anytime.ladder if self.anytime is not None else (self.smppi.config.samples,)
 
     def enable_compile(self) -> bool:
         """Fuse the model step with ``torch.compile`` and compile it now (seconds) on a dummy plan.
@@ -114,8 +133,9 @@ class DrivingController:
         h[:, 0] = h[:, 4] = 5.0
         # .trajectory too: the one-sample rollout of the published path has its own compiled shapes,
         # which would otherwise compile (seconds) inside the first control periods
-        self.smppi.plan(h, torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64), 5.0).trajectory
-        self.smppi.reset()
+        for k in self.k_ladder():     # one compiled graph per K (static shapes): every rung, now
+            self.smppi.plan(h, torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64), 5.0, samples=k).trajectory
+            self.smppi.reset()
         self.smppi.gen.manual_seed(self.smppi.config.seed)
 
     def reset(self) -> None:
@@ -135,6 +155,7 @@ class DrivingController:
     def step(self, stamp_ns: int, state, pose, delta_c_alpha: float | None = None,
              n_rollouts: int = 0) -> ControlOutput:
         """Commands answering the state at ``stamp_ns`` (vx, vy, r) and pose (x, y, yaw)."""
+        t0 = self._clock()
         x = _floats(state, 3)
         p = _floats(pose, 3)
         if x is None or p is None or not isinstance(stamp_ns, (int, np.integer)):
@@ -145,7 +166,14 @@ class DrivingController:
         v_ref = self.v_ref(delta_c_alpha)
         if not math.isfinite(v_ref):
             return self.fallback(delta_c_alpha)
-        plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(p), v_ref, n_rollouts=n_rollouts)
+        policy = self.anytime
+        if policy is None:
+            plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(p), v_ref, n_rollouts=n_rollouts)
+        else:
+            k = policy.k
+            plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(p), v_ref, n_rollouts=n_rollouts,
+                                   samples=k)
+            policy.update(self._clock() - t0, k)    # this cycle (history, plan) sets the next K
         steer, v_des = plan.action
         self.history.push(int(stamp_ns), x, (steer, v_des))
         if plan.fallback is not None:

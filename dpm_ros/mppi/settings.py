@@ -35,6 +35,10 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
                        "this fast (the safe stop through the PI)", "m/s²"),
     "track": ("circle", "track of the cost map (config/tracks name or YAML path)", ""),
     "samples": (1024, "K: sampled sequences per iteration", ""),
+    "samples_min": (256, "realtime (trigger timer): fewest samples the deadline keeping may plan with "
+                    "(K halves from samples down to it when a plan would overrun; >= samples: off)", ""),
+    "cycle_budget": (0.0, "realtime: the time a plan may take before K steps down; 0 = the loop's deadline "
+                     "(0.8 of the period)", "s"),
     "horizon": (_S.horizon, "T: steps of dt", ""),
     "temperature": (_S.temperature, "λ of the path-integral weights", ""),
     "noise_steer_rate": (_S.noise_std[0], "std of the sampled steering rate", "rad/s"),
@@ -112,6 +116,21 @@ def smppi_config(v: dict[str, Any], device: str = "cpu") -> SMPPIConfig:
                        steer_limit=steer_limit, steer_rate_limit=steer_rate_limit,
                        accel_limit=float(v["accel_limit"]), speed_max=float(v["speed_max"]), seed=int(v["seed"]),
                        threads=int(v["threads"]), device=device)
+
+
+def anytime_policy(v: dict[str, Any], deadline_s: float):
+    """The realtime deadline keeping (:class:`dpm_ros.mppi.anytime.AnytimePolicy`) from settings ``v``;
+    ``deadline_s``: the realtime loop's deadline after a tick, the budget when ``cycle_budget`` is 0."""
+    from dpm_ros.mppi.anytime import AnytimePolicy
+
+    budget = float(v["cycle_budget"])
+    if not (math.isfinite(budget) and budget >= 0):
+        raise ValueError(f"cycle_budget must be >= 0 s, got {budget!r}")
+    k, k_min = int(v["samples"]), int(v["samples_min"])
+    if k_min < 1:
+        raise ValueError(f"samples_min must be >= 1, got {k_min}")
+    # samples_min above samples (a small K set for a run): no lower rung, the policy keeps K = samples
+    return AnytimePolicy(k, min(k_min, k), budget or float(deadline_s))
 
 
 def risk_law(v: dict[str, Any]) -> RiskSpeedLaw:

@@ -41,6 +41,7 @@ class PlanResult:
     seconds: float                     # the iteration, without the trajectory of the optimal sequence
     rollouts: torch.Tensor | None = None   # (n, T, 2) px, py of a subsample, if asked
     fallback: str | None = None        # None: an update; "infeasible": no finite cost, previous plan shifted
+    samples: int = 0                   # K this iteration used
     predict: Callable[[], torch.Tensor] | None = field(default=None, repr=False)
     _trajectory: torch.Tensor | None = field(default=None, repr=False)
 
@@ -92,15 +93,22 @@ class SMPPI:
         return torch.maximum(torch.minimum(u, self.u_hi), self.u_lo)
 
     @torch.no_grad()
-    def plan(self, history: torch.Tensor, pose: torch.Tensor, v_ref: float, n_rollouts: int = 0) -> PlanResult:
-        """One SMPPI iteration from the current ``history`` (H, 5) and ``pose`` (px, py, θ)."""
+    def plan(self, history: torch.Tensor, pose: torch.Tensor, v_ref: float, n_rollouts: int = 0,
+             samples: int | None = None) -> PlanResult:
+        """One SMPPI iteration from the current ``history`` (H, 5) and ``pose`` (px, py, θ).
+
+        ``samples``: K for this iteration only (the realtime anytime policy, dpm_ros.mppi.anytime);
+        None = ``config.samples``."""
         t0 = time.perf_counter()
         cfg = self.config
+        n = cfg.samples if samples is None else int(samples)
+        if n < 1:
+            raise ValueError(f"SMPPI: samples must be >= 1, got {n}")
         history = torch.as_tensor(history, dtype=self.dtype, device=self.device)
         pose = torch.as_tensor(pose, dtype=self.dtype, device=self.device)
         if not (torch.isfinite(history).all() and torch.isfinite(pose).all()):
             raise ValueError("SMPPI: non-finite state or history")
-        eps = torch.randn((cfg.samples, cfg.horizon, 2), generator=self.gen, device=self.device,
+        eps = torch.randn((n, cfg.horizon, 2), generator=self.gen, device=self.device,
                           dtype=self.dtype) * self.noise_std
         v = torch.maximum(torch.minimum(self.V + eps, self.rate_max), -self.rate_max)
         eps = v - self.V
@@ -129,9 +137,9 @@ class SMPPI:
         kept = actions.clone()
         result = PlanResult(action=action, actions=kept, predict=self._predictor(history, pose, kept),
                             min_cost=float(s_min), mean_cost=float(cost[finite].mean()) if finite.any() else float("inf"),
-                            effective_samples=n_eff, seconds=0.0, fallback=fallback)
+                            effective_samples=n_eff, seconds=0.0, fallback=fallback, samples=n)
         if n_rollouts > 0:
-            idx = torch.linspace(0, cfg.samples - 1, min(n_rollouts, cfg.samples), device=self.device).long()
+            idx = torch.linspace(0, n - 1, min(n_rollouts, n), device=self.device).long()
             result.rollouts = torch.stack((traj.px[idx], traj.py[idx]), dim=-1)
         # apply the first action, warm-start the rest
         self.u_prev = actions[0].clone()

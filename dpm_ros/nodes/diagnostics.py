@@ -41,6 +41,11 @@ def fallback_values(counts: Mapping[str, int]) -> tuple[tuple[str, int], ...]:
     return tuple((f"fallback_{name}", int(n)) for name, n in sorted(counts.items()))
 
 
+def anytime_values(policy) -> tuple[tuple[str, object], ...]:
+    """The deadline keeping's counters (``samples_steps_down``, ...) or none without it (lockstep)."""
+    return () if policy is None else policy.counters()
+
+
 def status_array(ns: int, name: str, level: int, message: str, values: Iterable[tuple[str, object]]) -> DiagnosticArray:
     """One DiagnosticArray stamped ``ns`` with a single status; floats as %.6g."""
     diag = DiagnosticArray()

@@ -70,6 +70,7 @@ _RANGES: dict[str, dict[str, Any]] = {
     "risk_w3": {"lo": 0.0, "lo_open": True, "hi": 1e6}, "risk_v_ref_rise": {"lo": 0.0, "lo_open": True, "hi": 100.0},
     "fallback_decel": {"lo": 0.0, "lo_open": True, "hi": 15.0},
     "samples": {"lo": 1, "hi": 65536}, "horizon": {"lo": 1, "hi": 200},
+    "samples_min": {"lo": 1, "hi": 65536}, "cycle_budget": {"lo": 0.0, "hi": 10.0},
     "temperature": {"lo": 0.0, "lo_open": True, "hi": 1e9},
     "noise_steer_rate": {"lo": 0.0, "lo_open": True, "hi": 10.0}, "noise_accel": {"lo": 0.0, "lo_open": True, "hi": 50.0},
     "smooth_steer_rate": {"lo": 0.0, "hi": 1e6}, "smooth_accel": {"lo": 0.0, "hi": 1e6},
@@ -81,7 +82,8 @@ _RANGES: dict[str, dict[str, Any]] = {
     "weight_slip": {"lo": 0.0, "hi": 1e9}, "slip_threshold": {"lo": 0.0, "lo_open": True, "hi": 1.5},
     "weight_speed": {"lo": 0.0, "hi": 1e9}, "seed": {"lo": 0, "hi": 2**31 - 1}, "threads": {"lo": 0, "hi": 256},
 }
-_STATIC = {"model", "vehicle", "track", "track_margin", "samples", "horizon", "seed", "threads", "compile", "risk_aware"}
+_STATIC = {"model", "vehicle", "track", "track_margin", "samples", "horizon", "seed", "threads", "compile", "risk_aware",
+           "samples_min", "cycle_budget"}   # the K ladder is compiled at start
 SPECS = (
     *(ParamSpec(name, default, desc, unit=unit, dynamic=name not in _STATIC,
                 kind=BOOL if isinstance(default, bool) else INT if isinstance(default, int) else
@@ -105,11 +107,12 @@ SPECS = (
 
 
 def check_values(v: dict[str, Any]) -> str | None:
-    from dpm_ros.mppi.settings import risk_law, smppi_config
+    from dpm_ros.mppi.settings import anytime_policy, risk_law, smppi_config
 
     try:
         smppi_config(v)
         risk_law(v)
+        anytime_policy(v, DEADLINE_FRACTION * 0.1)
     except ValueError as err:
         return str(err)
     return None
@@ -158,6 +161,10 @@ class SmppiControllerNode(Node):
         self._pub_lock = threading.Lock()    # worker and timer both publish commands
         if self.trigger == "timer" and self.wait_for_risk and self.risk_aware:
             self.wait_for_risk = False       # a realtime loop cannot wait: newest estimate within risk_timeout
+        if self.trigger == "timer":          # deadline keeping: fewer samples when a plan would overrun (before
+            from dpm_ros.mppi.settings import anytime_policy   # the warm-up, which compiles every rung)
+
+            self.core.enable_anytime(anytime_policy(self.values, DEADLINE_FRACTION * self.core.smppi.config.dt))
         if p["compile"]:
             # Compile in a worker thread: the node stays responsive (SIGINT) meanwhile, and its topics
             # appear only when it is ready, so a lockstep run never sees the eager warm-up floats.
@@ -256,7 +263,8 @@ class SmppiControllerNode(Node):
                               message="ready")
         st.values = [KeyValue(key=k, value=str(v)) for k, v in (
             ("ready", "true"), ("pid", os.getpid()), ("compiled", compiled), ("model", self.where),
-            ("samples", p["samples"]), ("horizon", p["horizon"]), ("trigger", self.trigger))]
+            ("samples", p["samples"]), ("horizon", p["horizon"]), ("trigger", self.trigger),
+            ("k_ladder", ",".join(str(k) for k in self.core.k_ladder())))]
         diag.status = [st]
         return diag
 
@@ -411,7 +419,8 @@ class SmppiControllerNode(Node):
         self._publish_diag(ns, message, level, (
             ("cycle_ms", 1000 * self.cycle_s), ("plan_ms", 1000 * out.plan.seconds), ("min_cost", out.plan.min_cost),
             ("mean_cost", out.plan.mean_cost), ("effective_samples", out.plan.effective_samples),
-            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha), *counters))
+            ("v_ref", out.v_ref), ("delta_c_alpha", -1.0 if delta_c_alpha is None else delta_c_alpha),
+            ("samples", out.plan.samples), *counters))
 
     def _publish_diag(self, ns: int, message: str, level: int, values) -> None:
         """The same status on ``controller/diagnostics`` and ``/diagnostics``."""
@@ -460,7 +469,8 @@ class SmppiControllerNode(Node):
         st = self.loop.stats
         return (("ticks", st.ticks), ("overruns", st.overruns), ("deadline_misses", st.deadline_misses),
                 ("late_plans", st.late),
-                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale), *self._stamp_counters())
+                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale),
+                *diagnostics.anytime_values(self.core.anytime), *self._stamp_counters())
 
     def _publish_job(self, ns: int, steer: float, v_des: float, kind: str, out) -> None:
         self._publish(ns, steer, v_des)
