@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,16 @@ class GraphLoopConfig:
     startup_timeout: float = 180.0                     # model load (+ torch.compile) included
     env: dict | None = None                            # the nodes' environment; None: an isolated local domain
                                                        # (parallel experiment runs must not share one)
+    mode: str = "lockstep"                             # realtime: the simulator's wall timer, controller trigger
+                                                       # timer, PI on odometry (as `dpm-ros up`); rows hold the
+                                                       # command in effect at each odometry
+    #: per node label: argv prefix (e.g. ``ip netns exec <ns>``: the node on another host) and env overrides
+    node_prefix: dict = field(default_factory=dict)
+    node_env: dict = field(default_factory=dict)
+    sim_params: dict = field(default_factory=dict)     # vehicle_simulator parameters over the runner's
+    #: (sim time [s], action(monitor)): run once when the first odometry at or past that time arrives
+    events: tuple = ()
+    on_monitor: Callable | None = None                 # called with the monitor once it exists (extra readers)
 
 
 def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> ClosedLoopResult:
@@ -53,6 +64,9 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
     from dpm_ros.track import load_track
 
     track = load_track(cfg.track, mu=cfg.mu, corner_mu=cfg.corner_mu)
+    if cfg.mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be lockstep or realtime, got {cfg.mode!r}")
+    realtime = cfg.mode == "realtime"
     if cfg.controller.get("risk_aware") and cfg.estimator is None:
         raise ValueError("risk_aware control needs the estimator (give estimator parameters)")
     log_dir = Path(cfg.log_dir or tempfile.mkdtemp(prefix="dpm_ros_loop_"))
@@ -60,22 +74,37 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
     env = dict(cfg.env) if cfg.env is not None else isolated_ros_env()
     topics = (*DEFAULT_TOPICS, "cornering_stiffness") if cfg.estimator is not None else DEFAULT_TOPICS
     n_sub = 3 + (cfg.estimator is not None) + (cfg.bag is not None)   # PI, controller, monitor (+ …)
-    sim_params = {"mode": "lockstep", "track": cfg.track, "max_duration": cfg.max_time + 0.1,
-                  "wait_for_subscribers": n_sub, "wait_for_all_outputs": True, "lockstep_timeout": 60.0,
+    sim_params = {"mode": cfg.mode, "track": cfg.track, "max_duration": cfg.max_time + 0.1,
+                  **({} if realtime else {"wait_for_subscribers": n_sub, "wait_for_all_outputs": True,
+                                          "lockstep_timeout": 60.0}),
                   **({"mu": float(cfg.mu)} if cfg.mu is not None and math.isfinite(cfg.mu) else {}),
-                  **({"corner_mu": [float(v) for v in cfg.corner_mu]} if cfg.corner_mu else {})}
-    ctrl = {"track": cfg.track, **cfg.controller}
+                  **({"corner_mu": [float(v) for v in cfg.corner_mu]} if cfg.corner_mu else {}),
+                  **cfg.sim_params}
+    ctrl = {"track": cfg.track, **({"trigger": "timer"} if realtime else {}), **cfg.controller}
+    pi = {"trigger": "odom"} if realtime else {}          # realtime: pedals on every odometry (stack.py)
+    if realtime:
+        topics = (*topics, "controller_status")
+
+    def place(label: str) -> dict:
+        return {"prefix": tuple(cfg.node_prefix.get(label, ())), "env": dict(cfg.node_env.get(label, {}))}
+
     with environment(env):
         with GraphMonitor(topics=topics) as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
+            graph.guard(mon)        # a node that dies (at start or mid-run) ends the run at once, by name
+            if cfg.on_monitor is not None:
+                cfg.on_monitor(mon)
             rec = None
             if cfg.bag is not None:
                 rec = graph.start("bag_recorder", params_files=[config_file("bag_recorder.yaml")],
                                   params={"output": str(cfg.bag), "topics": list(RECORDED), "discovery_period": 0.1,
-                                          "compression": "zstd"})
-            graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
+                                          "compression": "zstd"}, **place("bag_recorder"))
+            graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")], params=pi,
+                        **place("pi_controller"))
             if cfg.estimator is not None:
-                graph.start("dpm_estimator", params_files=[config_file("dpm_estimator.yaml")], params=cfg.estimator)
-            graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")], params=ctrl)
+                graph.start("dpm_estimator", params_files=[config_file("dpm_estimator.yaml")], params=cfg.estimator,
+                            **place("dpm_estimator"))
+            ctrl_proc = graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")],
+                                    params=ctrl, **place("smppi_controller"))
             wanted = ["steering_cmd", "v_des", "pedal_cmd"] + (["cornering_stiffness"] if cfg.estimator is not None else [])
             if not mon.wait_for_publishers(wanted, timeout=cfg.startup_timeout):
                 raise GraphLoopError(f"the controller graph did not come up; node logs in {log_dir}")
@@ -83,14 +112,23 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
                     lambda: all(mon.count_subscribers(t) >= 1 for t in ("/vehicle/steering_cmd", "/vehicle/v_des")),
                     cfg.startup_timeout):
                 raise GraphLoopError(f"the recorder did not subscribe; node logs in {log_dir}")
+            if realtime:   # the simulator does not wait in realtime: start it once the controller is ready
+                def ready() -> bool:       # its latched controller/status names its pid once ready
+                    return any(r.values.get("smppi_controller/ready/pid") == str(ctrl_proc.pid)
+                               and r.values.get("smppi_controller/ready/ready") == "true"
+                               for r in mon.records["controller_status"])
+
+                if not mon.spin_until(ready, cfg.startup_timeout):
+                    raise GraphLoopError(f"the controller did not report ready; node logs in {log_dir}")
             sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
-                              params=sim_params)
+                              params=sim_params, **place("vehicle_simulator"))
             if not mon.spin_until(lambda: len(mon.odom) > 0, cfg.startup_timeout):
                 raise GraphLoopError(f"no odometry within {cfg.startup_timeout:.0f} s; node logs in {log_dir}")
             first = mon.odom[0]
             rule = StopRule(track, cfg.laps, first.x, first.y)
             seen: set[int] = {first.t_ns}
             state = {"i": 1, "stop_row": None}
+            pending = sorted(cfg.events, key=lambda e: e[0])
             n_max = int(round(cfg.max_time / 0.1))
             bar = None
             if progress:
@@ -106,6 +144,8 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
                     if rec_.t_ns in seen:
                         continue
                     seen.add(rec_.t_ns)
+                    while pending and rec_.t_ns >= pending[0][0] * 1e9 - 1e3:
+                        pending.pop(0)[1](mon)
                     if bar is not None:
                         bar.update(1)
                     if rule.update(rec_.x, rec_.y) or len(seen) > n_max:
@@ -124,7 +164,7 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
             if not finished:
                 raise GraphLoopError(f"the drive did not finish within {budget:.0f} s; node logs in {log_dir}")
             n_rows = state["stop_row"] if state["stop_row"] is not None else len(unique_by_stamp(mon.odom)) - 1
-            log = join_records(mon, limit=n_rows)
+            log = join_held(mon, limit=n_rows) if realtime else join_records(mon, limit=n_rows)
             odom_wall = {r.t_ns: r.wall for r in unique_by_stamp(mon.odom)}
             latency = [r.wall - odom_wall[r.t_ns] for r in unique_by_stamp(mon.records["steering_cmd"])
                        if r.t_ns in odom_wall]
@@ -139,3 +179,39 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
              # odometry received -> steering command received, both seen by this process's monitor [s]
              "state_to_command_s": np.asarray(latency)}
     return summarize(log, track, rule, extra=extra)
+
+
+def join_held(mon, limit: int | None = None):
+    """Realtime rows: one per odometry stamp with the commands in effect then (the newest that had
+    arrived, by wall time, at this process); the simulator's own outputs share the odometry's stamp."""
+    from dpm_ros.experiments.drive_log import DriveLog
+    from dpm_ros.graph.monitor import unique_by_stamp
+
+    def by_stamp(key):
+        return {r.t_ns: r for r in unique_by_stamp(mon.records[key])}
+
+    act, front, rear = by_stamp("actuators"), by_stamp("front_axle_wrench"), by_stamp("rear_axle_wrench")
+    slip, status = by_stamp("slip_angles"), by_stamp("vehicle_status")
+    cmds = {k: list(mon.records[k]) for k in ("steering_cmd", "v_des", "pedal_cmd")}
+    idx = dict.fromkeys(cmds, 0)
+    held = {"steering_cmd": 0.0, "v_des": 0.0, "pedal_cmd": (0.0, 0.0)}
+    log = DriveLog()
+    for o in unique_by_stamp(mon.records["odom"]):
+        for key, recs in cmds.items():
+            while idx[key] < len(recs) and recs[idx[key]].wall <= o.wall:
+                r = recs[idx[key]]
+                held[key] = r.steer if key == "steering_cmd" else r.v_des if key == "v_des" else (r.throttle, r.brake)
+                idx[key] += 1
+        ns = o.t_ns
+        if not all(ns in d for d in (act, front, rear, slip, status)):
+            continue
+        st = status[ns].values
+        log.append(t=ns * 1e-9, x=o.x, y=o.y, yaw=o.yaw, vx=o.vx, vy=o.vy, r=o.r,
+                   steer_cmd=held["steering_cmd"], v_des=held["v_des"], throttle_cmd=held["pedal_cmd"][0],
+                   brake_cmd=held["pedal_cmd"][1], steer=act[ns].steer, gear=act[ns].gear,
+                   engine_rpm=float(st["engine_rpm"]), fy_front=front[ns].fy, fy_rear=rear[ns].fy,
+                   alpha_front=slip[ns].alpha_front, alpha_rear=slip[ns].alpha_rear,
+                   mu_min=min(float(st[f"mu_{w}"]) for w in ("fl", "fr", "rl", "rr")))
+        if limit is not None and len(log) >= limit:
+            break
+    return log

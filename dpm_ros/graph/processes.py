@@ -138,6 +138,7 @@ class NodeProcess:
             stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_default_stop_signals,
         )
         self.pgid = self.popen.pid  # start_new_session: the child leads its own group
+        self.stopped = False        # stop()/kill()/stop_all() asked it to end (a supervisor sees no death)
 
     @property
     def pid(self) -> int:
@@ -173,6 +174,7 @@ class NodeProcess:
 
     def stop(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> int:
         """``sig`` to the group, wait up to ``timeout`` s, then SIGKILL; returns the exit status."""
+        self.stopped = True
         if self.running():
             self.send_signal(sig)
         rc = self.wait(timeout)
@@ -183,6 +185,7 @@ class NodeProcess:
 
     def kill(self) -> int:
         """SIGKILL the group and wait."""
+        self.stopped = True
         self.send_signal(signal.SIGKILL)
         rc = self.popen.wait()
         self._reap_group()
@@ -217,9 +220,12 @@ class NodeGraph:
         self._signals: Any = None
 
     def start(self, executable: str, *, label: str | None = None, env: Mapping[str, str] | None = None,
-              **kwargs: Any) -> NodeProcess:
-        """Start ``executable`` (console script / ``dpm_ros.nodes`` module); kwargs: see :func:`node_command`."""
-        argv = node_command(executable, **kwargs)
+              prefix: Sequence[str] = (), **kwargs: Any) -> NodeProcess:
+        """Start ``executable`` (console script / ``dpm_ros.nodes`` module); kwargs: see :func:`node_command`.
+
+        ``prefix``: argv put in front, a command that execs the node in place (same pid, so signals and
+        the process group still reach it), e.g. ``ip netns exec <ns>`` to run it on another "host"."""
+        argv = [*prefix, *node_command(executable, **kwargs)]
         base = label or kwargs.get("name") or executable
         taken = {p.label for p in self.processes}
         label, i = base, 1
@@ -245,6 +251,7 @@ class NodeGraph:
     def stop_all(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> dict[str, int]:
         """``sig`` to every running node at once, wait until ``timeout`` s, then SIGKILL the rest."""
         for p in self.processes:
+            p.stopped = True
             if p.running():
                 p.send_signal(sig)
         deadline = time.monotonic() + timeout
@@ -255,6 +262,17 @@ class NodeGraph:
                 rc = p.kill()
             out[p.label] = rc
         return out
+
+    def guard(self, monitor: Any, finishers: Iterable[str] = ("vehicle_simulator",)) -> Any:
+        """Make ``monitor``'s waits end at once when a node of this graph dies (not a ``finishers``'
+        clean exit, not a node stopped on purpose): they raise
+        :class:`~dpm_ros.graph.supervisor.NodeDied` naming it and how it ended — the runners'
+        (demo, experiment, collect, profile-drive) use of ``dpm-ros up``'s :class:`Supervisor`."""
+        from dpm_ros.graph.supervisor import DeathWatch
+
+        watch = DeathWatch(self, finishers)
+        monitor.guard = watch.check
+        return watch
 
     def returncodes(self) -> dict[str, int | None]:
         return {p.label: p.returncode for p in self.processes}

@@ -1,0 +1,242 @@
+"""The closed loop split over two hosts: simulator + PI on one, estimator + controller on the other.
+
+The hosts are two network namespaces joined by a veth pair (:mod:`dpm_ros.graph.netns`); DDS
+finds the other side by ``ROS_STATIC_PEERS`` (its address) with ``ROS_AUTOMATIC_DISCOVERY_RANGE
+=LOCALHOST`` — the ROS docs' "this machine and these peers" setting, so nothing is multicast
+(Jazzy's rmw_fastrtps: a LOCALHOST node still reaches its static peers; SUBNET would add
+multicast, OFF reaches nobody, measured in ``test/graph/test_multihost.py``).  The run itself is
+:func:`dpm_ros.experiments.graph_closed_loop.run_graph_closed_loop`, unchanged, executed by a
+worker process on the vehicle host (its monitor sees odometry where the car is, so state ->
+command spans the link both ways); the planner's nodes are started on the other host with
+``ip netns exec`` as their argv prefix.
+
+A lost link: ``cut_at`` [s sim] both veth ends go down for ``cut_s`` wall seconds, then up.  The
+planner's sim-time clock (``/clock`` from the simulator) stops with the link, so it stops
+commanding; the vehicle side's PI (v_des stale) and simulator (steering stale) run the safe stop
+of msg_docs/failsafe.md; :func:`link_cut_report` counts what happened from the vehicle side's
+records and /diagnostics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+VEHICLE_SIDE = ("vehicle_simulator", "pi_controller")
+PLANNER_SIDE = ("dpm_estimator", "smppi_controller")
+
+
+@dataclass(frozen=True)
+class SplitRun:
+    """One drive; the same settings run on one host and on two."""
+
+    mode: str = "lockstep"                   # lockstep | realtime
+    track: str = "circle"
+    mu: float = 0.5
+    laps: int = 1
+    max_time: float = 40.0                   # [s sim]
+    controller: dict = field(default_factory=lambda: {"model": "dpm", "risk_aware": True, "samples": 64,
+                                                      "horizon": 15, "compile": False})
+    estimator: dict | None = field(default_factory=dict)
+    cut_at: float | None = None              # [s sim] the link goes down (two hosts only)
+    cut_s: float = 2.0                       # [s wall] down for this long
+    startup_timeout: float = 300.0
+
+
+def dds_env(domain: int, peer: str | None, base: dict | None = None) -> dict[str, str]:
+    """The environment a user sets on one host: their domain, LOCALHOST and the other host as static peer
+    (through :func:`dpm_ros.graph.env.user_ros_env`, the path every ``dpm-ros`` command takes)."""
+    from dpm_ros.graph.env import DDS_VARS, user_ros_env
+
+    src = {k: v for k, v in (os.environ if base is None else base).items() if k not in DDS_VARS}
+    src.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    if peer:
+        src["ROS_STATIC_PEERS"] = peer
+    src.pop("DPM_ROS_ISOLATED_DOMAIN", None)
+    return user_ros_env(src)
+
+
+def summary(res) -> dict[str, Any]:
+    """What the two runs are compared on, plus the latency percentiles [ms] (steps 5.. as the benchmark)."""
+    import numpy as np
+
+    lat = np.asarray(res.extra.get("state_to_command_s", []), dtype=float)[5:] * 1e3
+    return {"laps": int(res.laps_completed), "left_track": bool(res.left_track), "rmse_m": float(res.rmse),
+            "steps": len(res.log), "mean_speed": float(res.mean_speed), "wall_s": float(res.extra.get("wall_s", math.nan)),
+            "latency_ms": ({"n": int(lat.size), "p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
+                            "max": float(lat.max())} if lat.size else {"n": 0})}
+
+
+def _loop_config(run: SplitRun, env: dict, log_dir: Path, **extra):
+    from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig
+
+    return GraphLoopConfig(track=run.track, laps=run.laps, max_time=run.max_time, mu=run.mu,
+                           controller=dict(run.controller), estimator=run.estimator, log_dir=log_dir, env=env,
+                           mode=run.mode, startup_timeout=run.startup_timeout, **extra)
+
+
+def run_one_host(run: SplitRun, domain: int, log_dir: Path) -> tuple[dict, Path]:
+    """The reference: every node on this host (loopback only); returns the summary and the drive CSV."""
+    from dpm_ros.experiments.graph_closed_loop import run_graph_closed_loop
+
+    log_dir = Path(log_dir)
+    res = run_graph_closed_loop(_loop_config(run, dds_env(domain, None), log_dir))
+    csv = res.log.write_csv(log_dir / "drive.csv")
+    return summary(res), csv
+
+
+def run_two_hosts(run: SplitRun, hosts, domain: int, log_dir: Path, timeout: float = 900.0) -> dict:
+    """Run the worker on ``hosts.b`` (vehicle) with the planner nodes on ``hosts.a``; its JSON result.
+
+    ``hosts``: a :class:`dpm_ros.graph.netns.HostPair`.  Raises RuntimeError with the worker's output
+    tail when it fails."""
+    log_dir = Path(log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    job = {"run": asdict(run), "domain": domain, "log_dir": str(log_dir),
+           "vehicle": {"namespace": hosts.b.namespace, "address": hosts.b.address, "device": hosts.b.device},
+           "planner": {"namespace": hosts.a.namespace, "address": hosts.a.address, "device": hosts.a.device}}
+    spec = log_dir / "job.json"
+    out = log_dir / "result.json"
+    spec.write_text(json.dumps(job, indent=1))
+    argv = [*hosts.b.prefix, sys.executable, "-m", "dpm_ros.experiments.multihost", str(spec), str(out)]
+    with open(log_dir / "worker.log", "wb") as fh:
+        proc = subprocess.run(argv, env=dds_env(domain, hosts.a.address), stdout=fh, stderr=subprocess.STDOUT,
+                              timeout=timeout, check=False)
+    if proc.returncode != 0 or not out.is_file():
+        tail = (log_dir / "worker.log").read_text(errors="replace")[-3000:]
+        raise RuntimeError(f"the two-host worker failed (exit {proc.returncode}); logs in {log_dir}:\n{tail}")
+    return json.loads(out.read_text())
+
+
+# ---- the worker, on the vehicle host ------------------------------------------------------------------
+class DiagnosticsLog:
+    """/diagnostics statuses as (wall, name, level, message), subscribed on the runner's monitor."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[float, str, int, str]] = []
+
+    def attach(self, mon) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from dpm_ros.nodes import diagnostics
+
+        def cb(msg) -> None:
+            now = time.monotonic()
+            for st in msg.status:
+                self.rows.append((now, st.name, int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
+                                  else int(st.level), st.message))
+
+        mon.create_subscription(DiagnosticArray, diagnostics.TOPIC, cb, diagnostics.QOS)
+
+
+def _set_link(job: dict, up: bool) -> None:
+    for side in ("vehicle", "planner"):
+        subprocess.run(["ip", "-n", job[side]["namespace"], "link", "set", job[side]["device"], "up" if up else "down"],
+                       check=True, capture_output=True, timeout=20)
+
+
+def worker(job: dict) -> dict:
+    """Inside the vehicle host: the graph runner with the planner nodes on the other host."""
+    from dpm_ros.experiments.graph_closed_loop import run_graph_closed_loop
+
+    run = SplitRun(**job["run"])
+    log_dir = Path(job["log_dir"])
+    planner_env = dds_env(job["domain"], job["vehicle"]["address"])
+    prefix = ["ip", "netns", "exec", job["planner"]["namespace"]]
+    diag = DiagnosticsLog()
+    monitor: dict[str, Any] = {}
+    cut: dict[str, float] = {}
+
+    def on_monitor(mon) -> None:
+        monitor["mon"] = mon
+        diag.attach(mon)
+
+    def link_down(mon) -> None:
+        cut["t_down"] = mon.odom[-1].t_ns * 1e-9 if mon.odom else math.nan
+        cut["wall_down"] = time.monotonic()
+        _set_link(job, False)
+
+        def restore() -> None:
+            _set_link(job, True)
+            cut["wall_up"] = time.monotonic()
+
+        threading.Timer(run.cut_s, restore).start()
+
+    events = ((run.cut_at, link_down),) if run.cut_at is not None else ()
+    cfg = _loop_config(run, dds_env(job["domain"], job["planner"]["address"]), log_dir,
+                       node_prefix={k: prefix for k in PLANNER_SIDE},
+                       node_env={k: {"ROS_STATIC_PEERS": planner_env["ROS_STATIC_PEERS"]} for k in PLANNER_SIDE},
+                       events=events, on_monitor=on_monitor)
+    try:
+        res = run_graph_closed_loop(cfg)
+    finally:
+        if "wall_down" in cut and "wall_up" not in cut:     # the run ended inside the cut: restore anyway
+            time.sleep(max(0.0, cut["wall_down"] + run.cut_s - time.monotonic()))
+            _set_link(job, True)
+            cut["wall_up"] = time.monotonic()
+    out = {"summary": summary(res), "csv": str(res.log.write_csv(log_dir / "drive.csv"))}
+    if events:
+        out["link_cut"] = link_cut_report(monitor["mon"], diag.rows, cut, run.cut_s)
+    return out
+
+
+def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
+    """What the vehicle side saw around the cut (all times wall seconds from the link going down)."""
+    from dpm_ros.graph.monitor import unique_by_stamp
+
+    if "wall_down" not in cut:
+        return {"cut": False, "why": "the drive ended before the cut"}
+    w0, w1 = cut["wall_down"], cut.get("wall_up", math.inf)
+    t_down = cut["t_down"]
+    steer = list(mon.records["steering_cmd"])
+    odom = unique_by_stamp(mon.odom)
+    during = [r for r in steer if w0 + 0.05 < r.wall < w1]
+    after = [r for r in steer if r.wall >= w1]
+    odom_t_up = [o.t_ns for o in odom if o.wall >= w1]
+    t_up_ns = odom_t_up[0] if odom_t_up else None
+    # commands the planner stamped with odometry from inside the outage (it had none: it was cut off)
+    stamped_in_cut = [r for r in after if t_down * 1e9 + 0.2e9 < r.t_ns < (t_up_ns or 0)]
+    fresh = [r for r in after if t_up_ns is not None and r.t_ns >= t_up_ns]
+
+    def first(name_part: str, level: int, since: float) -> float | None:
+        for wall, name, lev, _ in diag_rows:
+            if name_part in name and lev == level and wall >= since:
+                return wall - w0
+        return None
+
+    v_cut = next((o.vx for o in odom if o.wall >= w0), math.nan)
+    v_min = min((o.vx for o in odom if w0 <= o.wall <= w1 + 1.0), default=math.nan)
+    return {
+        "cut": True, "down_s": (w1 - w0) if math.isfinite(w1) else None, "t_sim_down": t_down,
+        "commands_received_during_cut": len(during),
+        "commands_stamped_inside_cut": len(stamped_in_cut),
+        "pi_safe_stop_after_s": first("pi_controller", 1, w0),        # WARN: v_des stale, safe stop
+        "sim_failsafe_after_s": first("vehicle_simulator", 1, w0),    # WARN: stale steering
+        "pi_back_ok_after_s": first("pi_controller", 0, w1),
+        "speed_at_cut": v_cut, "min_speed_in_cut": v_min,
+        "first_fresh_command_after_up_s": (fresh[0].wall - w1) if fresh else None,
+        "fresh_commands_after_up": len(fresh),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2:
+        print("usage: python -m dpm_ros.experiments.multihost JOB.json RESULT.json", file=sys.stderr)
+        return 2
+    job = json.loads(Path(argv[0]).read_text())
+    res = worker(job)
+    Path(argv[1]).write_text(json.dumps(res, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
