@@ -285,8 +285,11 @@ class BagWriter:
 
     # ---- messages -----------------------------------------------------------------------------
     def write(self, topic: str, data: bytes | bytearray | memoryview, log_time_ns: int,
-              publish_time_ns: int | None = None) -> None:
-        """Append one serialized (CDR) message of a declared topic."""
+              publish_time_ns: int | None = None, sequence: int | None = None) -> None:
+        """Append one serialized (CDR) message of a declared topic.
+
+        ``sequence``: the MCAP record's counter "assigned by the publisher" (the recorder passes the
+        DDS publication sequence number, so a reader can find gaps); None: the writer counts per topic."""
         f = self._check_open()
         entry = self._topics.get(topic)
         if entry is None:
@@ -299,6 +302,8 @@ class BagWriter:
             self.split()
             f = self._check_open()
         seq = f.sequence[topic] = f.sequence[topic] + 1
+        if sequence is not None:
+            seq = int(sequence)
         f.writer.add_message(channel_id=f.channel_ids[topic], log_time=log_time_ns,
                              data=bytes(data), publish_time=publish_time_ns, sequence=seq & 0xFFFFFFFF)
         f.message_count += 1

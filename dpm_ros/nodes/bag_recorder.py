@@ -19,6 +19,13 @@ Each callback drains every message queued on its subscription (``take_message`` 
 burst costs one executor wake-up, not one per message; MessageInfo needs rclpy's classic executor
 (the EventsExecutor of rclpy 7.1 cannot deliver it), which :func:`main` selects.
 
+Every message's DDS publication sequence number goes into the MCAP record's ``sequence`` field
+(the MCAP spec's "counter assigned by the publisher"): a gap in it is a message DDS lost before the
+recorder got it, logged at once (:mod:`dpm_ros.bag.sequence`).  At the stop the per-topic
+accounting -- received, written, subscription time, sequence runs and gaps, the largest write
+time and the largest delay from reception to write -- goes into ``metadata.yaml``'s
+``custom_data`` under ``dpm_ros.recorder`` (JSON), for ``dpm-ros bench soak|recorder``.
+
 SIGINT/SIGTERM: the queues are drained once more, the MCAP file and ``metadata.yaml`` are
 finalized, and "received vs written" is logged per topic.  SIGKILL: every completed chunk is on
 disk (chunks are written unbuffered as they fill, and every ``flush_period`` seconds);
@@ -30,7 +37,9 @@ from __future__ import annotations
 import datetime as dt
 import fnmatch
 import importlib
+import json
 import os
+import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,6 +50,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from dpm_ros.bag import BagError, BagWriter
 from dpm_ros.bag import qos as bag_qos
+from dpm_ros.bag.sequence import SequenceTracker
 from dpm_ros.bag.schema import full_type_name, message_definition
 from dpm_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from dpm_ros.nodes.errors import NodeConfigError
@@ -50,6 +60,7 @@ from dpm_ros.nodes.params import STR_ARRAY, NodeParams, ParamSpec
 
 NODE_NAME = "bag_recorder"
 ERROR_LOG_EVERY = 1000  # a failing write is logged the first time and then every this many
+STATS_KEY = "dpm_ros.recorder"  # custom_data key of the recorder's accounting (JSON), see the docstring
 
 USAGE = """\
 usage: bag_recorder [--ros-args --params-file config/bag_recorder.yaml -p name:=value ...]
@@ -200,6 +211,12 @@ class BagRecorder(Node):
         self.output = output
         self.received: dict[str, int] = {}
         self.written: dict[str, int] = {}
+        self.sequences: dict[str, SequenceTracker] = {}
+        self.lost: dict[str, int] = {}               # sequence gaps: lost before they reached the recorder
+        self.subscribed_ns: dict[str, int] = {}      # [ns, system clock] when each subscription was made
+        self.max_write_ns: dict[str, int] = {}       # longest BagWriter.write of one message
+        self.max_delay_ns: dict[str, int] = {}       # longest DDS reception -> written (queueing in the node)
+        self.stopped_ns = 0
         self._subs: dict[str, Any] = {}
         self._skipped: dict[str, str] = {}  # topic -> reason, logged once
         self._write_errors = 0
@@ -248,6 +265,11 @@ class BagRecorder(Node):
         request = bag_qos.recording_request(offers, self.queue_depth)
         self.received[name] = 0
         self.written[name] = 0
+        self.sequences[name] = SequenceTracker()
+        self.lost[name] = 0
+        self.max_write_ns[name] = 0
+        self.max_delay_ns[name] = 0
+        self.subscribed_ns[name] = time.time_ns()
         holder: list[Any] = []
 
         def callback(data: bytes, info: dict[str, Any]) -> None:
@@ -270,14 +292,27 @@ class BagRecorder(Node):
             self._warned_no_clock = True
             self.get_logger().warning("use_sim_time and no /clock yet: messages are logged at time 0")
         pub_ns = int(info.get("source_timestamp") or 0) or log_ns
+        seq = info.get("publication_sequence_number")
+        if seq is not None:
+            skipped = self.sequences[topic].add(seq)
+            if skipped:
+                self.lost[topic] += skipped
+                self.get_logger().error(f"{topic}: {skipped} message{'s' if skipped != 1 else ''} lost before "
+                                        f"reaching the recorder (publication sequence {seq - skipped - 1} -> {seq}; "
+                                        f"{self.lost[topic]} so far)", throttle_duration_sec=5.0)
+        t0 = time.perf_counter_ns()
         try:
-            self.writer.write(topic, data, log_ns, pub_ns)
+            self.writer.write(topic, data, log_ns, pub_ns, sequence=seq)
         except (BagError, OSError) as err:
             self._write_errors += 1
             if self._write_errors % ERROR_LOG_EVERY == 1:
                 self.get_logger().error(f"cannot write a message of {topic} ({self._write_errors} failed "
                                         f"so far): {err}")
             return
+        done = time.perf_counter_ns()
+        self.max_write_ns[topic] = max(self.max_write_ns[topic], done - t0)
+        if received:
+            self.max_delay_ns[topic] = max(self.max_delay_ns[topic], time.time_ns() - received)
         self.written[topic] += 1
 
     def _drain(self, topic: str, sub: Any) -> None:
@@ -313,7 +348,9 @@ class BagRecorder(Node):
         for t in self._timers:
             t.cancel()
         self._drain_all()
+        self.stopped_ns = time.time_ns()
         log = self.get_logger()
+        self.writer.custom_data[STATS_KEY] = json.dumps(self.stats())
         try:
             self.writer.close()
         except (BagError, OSError) as err:
@@ -322,8 +359,9 @@ class BagRecorder(Node):
         total_w = sum(self.written.values())
         for topic in sorted(self.received):
             r, w = self.received[topic], self.written[topic]
-            line = f"{topic}: received {r}, written {w}"
-            (log.info if r == w else log.error)(line + ("" if r == w else f" ({r - w} NOT written)"))
+            line = f"{topic}: received {r}, written {w}" + (f", {self.lost[topic]} LOST before reception "
+                                                             "(sequence gaps)" if self.lost[topic] else "")
+            (log.info if r == w and not self.lost[topic] else log.error)(line + ("" if r == w else f" ({r - w} NOT written)"))
         for topic in self.wanted:
             if topic not in self.received:
                 reason = self._skipped.get(topic, "no publisher appeared")
@@ -335,6 +373,14 @@ class BagRecorder(Node):
             log.info(summary + "; every received message was written")
         else:
             log.error(summary + f"; {total_r - total_w} received messages were NOT written")
+
+    def stats(self) -> dict[str, Any]:
+        """The accounting stored in ``custom_data[STATS_KEY]``: per topic and the stop time [ns]."""
+        return {"stopped_ns": self.stopped_ns, "topics": {t: {
+            "received": self.received[t], "written": self.written[t], "lost": self.lost[t],
+            "subscribed_ns": self.subscribed_ns[t], "max_write_ms": self.max_write_ns[t] * 1e-6,
+            "max_delay_ms": self.max_delay_ns[t] * 1e-6, "sequence": self.sequences[t].to_dict()}
+            for t in sorted(self.received)}}
 
     def destroy_node(self) -> None:
         self.close_bag()

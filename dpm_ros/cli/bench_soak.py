@@ -1,0 +1,94 @@
+"""``dpm-ros bench soak`` and ``dpm-ros bench recorder``: an hour under load (issue [M]).
+
+``soak``: ``dpm-ros up --record`` on the race track for N wall minutes (a subprocess, as a user runs
+it), sampling every node's RSS, CPU share, fds and threads and the controller's cycle times each
+``--sample-s``; passes when RSS grows <= 5 % after the warm-up, cycle p99 does not drift (10 %),
+and the bag holds every message published on the recorded topics (by publication sequence number).
+Exit 1 when a line fails (the JSON and PNG are still written).
+
+``recorder``: synthetic publishers (10 topics at 100 Hz and one at 1 kHz, odometry- and
+MarkerArray-sized) into a ``bag_recorder`` process; published / received / written per topic, the
+recorder's CPU share and largest write time, the bag read back by rosbags and mcap_ros2; then the
+rate stepped up until the recorder loses or lags.  Exit 1 on a loss at the stated rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from dpm_ros.cli.common import positive_float
+
+
+def add_parser(bsub: argparse._SubParsersAction) -> None:
+    s = bsub.add_parser("soak", help="the closed loop (up --record) for N minutes: memory, cycle-time drift, "
+                        "nothing lost in the bag", description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--minutes", type=positive_float, default=60.0, help="wall minutes from the simulator's start")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    s.add_argument("--track", default="racetrack_790")
+    s.add_argument("--controller", choices=("dpmr", "dpm", "ffnn"), default="dpmr")
+    s.add_argument("--sample-s", type=positive_float, default=60.0, help="seconds between samples (default 60)")
+    s.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                   help="passed to up --set (repeatable), e.g. smppi_controller.samples=256")
+    s.add_argument("--out", type=Path, default=None,
+                   help="folder for the bag, logs and drive report (default runs/soak/<mode>-<time>)")
+    s.add_argument("--json", type=Path, default=None, help="write the result here")
+    s.add_argument("--plot", type=Path, default=None, help="PNG of RSS and cycle time (default: next to --json)")
+    s.set_defaults(func=run_soak)
+    r = bsub.add_parser("recorder", help="bag_recorder throughput: 10 topics at 100 Hz + 1 at 1 kHz, loss, CPU, "
+                        "write latency, the rate where it breaks", description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("--seconds", type=positive_float, default=120.0, help="length of the stated-rate run")
+    r.add_argument("--steps", type=lambda t: [float(v) for v in t.split(",") if v.strip()], default=[2, 4, 8, 16],
+                   help="rate multipliers of the step-up runs after it (comma-separated; '' : none)")
+    r.add_argument("--step-seconds", type=positive_float, default=20.0, help="length of each step-up run")
+    r.add_argument("--marker-points", type=int, default=600, help="points per MarkerArray message (20 strips)")
+    r.add_argument("--compression", choices=("none", "zstd", "lz4"), default="zstd",
+                   help="the recorder's chunk compression (up --record uses zstd)")
+    r.add_argument("--out", type=Path, default=None, help="folder for the bags (default: a temporary one, removed)")
+    r.add_argument("--json", type=Path, default=None)
+    r.set_defaults(func=run_recorder)
+
+
+def _write(doc: dict, path: Path | None) -> None:
+    if path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"bench: wrote {path}")
+
+
+def run_soak(args: argparse.Namespace) -> int:
+    import time
+
+    from dpm_ros.provenance import command_line, git_commit
+    from dpm_ros.soak.plots import plot_soak
+    from dpm_ros.soak.soak import SoakConfig, summary_lines
+    from dpm_ros.soak.soak import run_soak as soak
+
+    cfg = SoakConfig(minutes=args.minutes, mode=args.mode, track=args.track, controller=args.controller,
+                     sample_s=args.sample_s, sets=list(args.set))
+    out = args.out or Path("runs/soak") / f"{args.mode}-{time.strftime('%Y%m%d-%H%M%S')}"
+    res = soak(cfg, out)
+    res["command"], res["git"] = command_line(), git_commit()
+    for line in summary_lines(res):
+        print(line)
+    _write(res, args.json)
+    plot = args.plot or (args.json.with_suffix(".png") if args.json else out / "soak.png")
+    print(f"bench: wrote {plot_soak(res, plot)}")
+    return 0 if res["pass"]["all"] else 1
+
+
+def run_recorder(args: argparse.Namespace) -> int:
+    from dpm_ros.provenance import command_line, git_commit
+    from dpm_ros.soak.recorder_bench import BenchConfig, run_bench, summary_lines
+
+    cfg = BenchConfig(seconds=args.seconds, steps=list(args.steps), step_seconds=args.step_seconds,
+                      marker_points=args.marker_points, compression=args.compression)
+    res = run_bench(cfg, args.out)
+    res["command"], res["git"] = command_line(), git_commit()
+    for line in summary_lines(res):
+        print(line)
+    _write(res, args.json)
+    return 0 if res["pass"] else 1

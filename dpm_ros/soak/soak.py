@@ -1,0 +1,263 @@
+"""``dpm-ros bench soak``: the closed loop for N wall minutes, as a user runs it, watched from outside.
+
+``dpm-ros up --record BAG --report drive.json`` runs as a subprocess (:class:`UpProcess`) on the
+race track; the clock starts when up starts the simulator (after the controller is ready) and
+after N minutes up gets SIGINT, as from Ctrl-C.  Meanwhile, every ``sample_s`` seconds: each
+node's RSS, CPU share, open fds and threads (:mod:`procstat`), and the controller's cycle p50/p99
+and deadline counters from ``/controller/diagnostics`` (seen by the :class:`Witness`, which also
+counts the published messages).  Afterwards: the laps at each sample from the bag's odometry, the
+message accounting of the bag (:mod:`accounting`) and the pass lines (:mod:`verdict`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dpm_ros.soak import procstat
+from dpm_ros.soak.verdict import p99_drift, percentiles, rss_growth, scaled_windows
+
+MAX_RSS_GROWTH_PCT = 5.0
+MAX_P99_DRIFT_PCT = 10.0
+START_TIMEOUT_S = 600.0      # [s wall] node imports + the controller's compile, on a loaded machine
+STOP_TIMEOUT_S = 90.0
+WITNESS_GRACE_S = 2.0        # [s] the witness keeps reading after up exited (messages in flight)
+
+
+@dataclass
+class SoakConfig:
+    minutes: float = 60.0
+    mode: str = "lockstep"                 # lockstep | realtime
+    track: str = "racetrack_790"
+    controller: str = "dpmr"
+    mu: float | None = None                # None: the track file's friction
+    sample_s: float = 60.0
+    sets: list[str] = field(default_factory=list)      # up --set NODE.PARAM=VALUE
+
+    def __post_init__(self) -> None:
+        if not self.minutes > 0:
+            raise ValueError(f"--minutes must be > 0, got {self.minutes}")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"--mode must be lockstep or realtime, got {self.mode!r}")
+        if not self.sample_s > 0:
+            raise ValueError(f"--sample-s must be > 0, got {self.sample_s}")
+
+
+def _up_config(cfg: SoakConfig, folder: Path) -> Path:
+    doc = {"track": cfg.track, "mu": cfg.mu, "controller": cfg.controller, "mode": cfg.mode, "duration": 0.0,
+           "record": str(folder / "bag")}
+    path = folder / "up.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _sample_nodes(pids: dict[str, int], last: dict[str, tuple[int, procstat.ProcSample]]) -> dict[str, dict[str, Any]]:
+    """Each node now; CPU share since its previous sample (None after a respawn: a new pid)."""
+    out = {}
+    for label, pid in pids.items():
+        s = procstat.sample(pid)
+        if s is None:
+            continue
+        prev = last.get(label)
+        share = procstat.cpu_share(prev[1], s) if prev is not None and prev[0] == pid else None
+        last[label] = (pid, s)
+        out[label] = {"pid": pid, "rss_mb": round(s.rss_mb, 2), "cpu_pct": None if share is None else round(share, 1),
+                      "fds": s.fds, "threads": s.threads}
+    return out
+
+
+def _cycle_stats(cycles: list[tuple[float, dict[str, str]]]) -> dict[str, Any]:
+    ms = [float(v["cycle_ms"]) for _, v in cycles if "plan_ms" in v and "cycle_ms" in v]
+    p50, p99 = percentiles(ms)
+    last = cycles[-1][1] if cycles else {}
+    return {"cycle_p50_ms": p50, "cycle_p99_ms": p99, "cycles": len(ms),
+            "deadline_misses": int(last["deadline_misses"]) if "deadline_misses" in last else None,
+            "overruns": int(last["overruns"]) if "overruns" in last else None}
+
+
+def _laps_at(bag: Path, track_name: str, wall_ns: list[int]) -> list[float | None]:
+    """Laps driven by each of ``wall_ns`` (system clock), from the bag's odometry (log time = reception)."""
+    import numpy as np
+
+    from dpm_ros.bag import BagReader
+    from dpm_ros.evaluation.drive_score import laps_of
+    from dpm_ros.track import load_track
+
+    track = load_track(track_name)
+    t, x, y = [], [], []
+    with BagReader(bag) as reader:
+        for msg in reader.messages(topics=["/vehicle/odom"]):
+            odom = reader.decode(msg)
+            t.append(msg.log_time_ns)
+            x.append(odom.pose.pose.position.x)
+            y.append(odom.pose.pose.position.y)
+    ta, xa, ya = np.array(t), np.array(x), np.array(y)
+    out: list[float | None] = []
+    for w in wall_ns:
+        n = int(np.searchsorted(ta, w, side="right"))
+        out.append(round(laps_of(track, xa[:n], ya[:n]), 3) if n >= 2 else 0.0)
+    return out
+
+
+def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[str, Any]:
+    """Run the soak in ``folder`` (bag, logs, up's output, drive report); returns the result document."""
+    from tqdm import tqdm
+
+    from dpm_ros.faults.up_process import UpProcess
+    from dpm_ros.graph.env import environment, session_env
+    from dpm_ros.graph.stack import recorded_topics
+    from dpm_ros.interface import load_interface
+    from dpm_ros.soak.accounting import account
+    from dpm_ros.soak.witness import Witness
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    if (folder / "bag").exists():
+        raise ValueError(f"{folder / 'bag'} exists already: give an empty --out folder")
+    env = session_env()
+    topics = recorded_topics(load_interface())
+    up_cfg = _up_config(cfg, folder)
+    args = ["--report", str(folder / "drive.json")]
+    for s in cfg.sets:
+        args += ["--set", s]
+    duration = cfg.minutes * 60.0
+    with environment(env):
+        witness = Witness(topics)
+    up = None
+    try:
+        up = UpProcess(folder, up_cfg, env=env, args=args)
+        if not up.wait_for(r"started vehicle_simulator \(pid \d+\)", timeout=START_TIMEOUT_S):
+            raise RuntimeError(f"up did not start the simulator within {START_TIMEOUT_S:.0f} s "
+                               f"(exit {up.proc.poll()}); its output: {up.out}")
+        t0 = time.monotonic()
+        last: dict[str, tuple[int, procstat.ProcSample]] = {}
+        samples: list[dict[str, Any]] = []
+        n_cycles = 0
+        early_exit = None
+        bar = tqdm(total=int(duration), desc=f"soak {cfg.mode}", disable=not progress,
+                   bar_format="{desc}: {n}/{total} s {bar} {elapsed}")
+        next_t = 0.0
+        while True:
+            now = time.monotonic() - t0
+            if now >= next_t or now >= duration:
+                pids = {"up": up.proc.pid, **{k: v[-1] for k, v in node_pids(up.text()).items()}}
+                cyc = witness.cycles_since(n_cycles)
+                n_cycles += len(cyc)
+                samples.append({"t_s": round(now, 2), "wall_ns": time.time_ns(), "nodes": _sample_nodes(pids, last),
+                                **_cycle_stats(cyc)})
+                next_t += cfg.sample_s
+            if now >= duration:
+                break
+            if up.proc.poll() is not None:
+                early_exit = f"up exited early with status {up.proc.returncode} after {now:.0f} s"
+                break
+            time.sleep(min(1.0, max(0.05, min(next_t, duration) - now)))
+            bar.n = int(min(now, duration))
+            bar.refresh()
+        bar.close()
+        end_s = time.monotonic() - t0
+        if up.proc.poll() is None:
+            os.kill(up.proc.pid, signal.SIGINT)          # Ctrl-C: up stops its nodes, the recorder finalizes
+        try:
+            up.proc.wait(STOP_TIMEOUT_S)
+        except Exception:  # noqa: BLE001 - subprocess.TimeoutExpired: reported as the exit below
+            pass
+        up_rc = up.proc.poll()
+        time.sleep(WITNESS_GRACE_S)
+        seen = witness.snapshot()
+        all_cycles = witness.cycles
+    finally:
+        if up is not None:
+            up.cleanup()
+        witness.close()
+    bag = folder / "bag"
+    messages = account(bag, seen)
+    laps = _laps_at(bag, cfg.track, [s["wall_ns"] for s in samples])
+    for s, lap in zip(samples, laps):
+        s["laps"] = lap
+    warmup_s, window_s = scaled_windows(end_s)
+    labels = sorted({k for s in samples for k in s["nodes"]})
+    rss = {lab: rss_growth([(s["t_s"], s["nodes"][lab]["rss_mb"]) for s in samples if lab in s["nodes"]], warmup_s)
+           for lab in labels}
+    t_start = t0
+    cycle_pts = [(w - t_start, float(v["cycle_ms"])) for w, v in all_cycles if "plan_ms" in v and 0 <= w - t_start <= end_s]
+    drift = p99_drift(cycle_pts, end_s, window_s)
+    respawned = {lab: n for lab, n in _pid_counts(up.text() if up else "").items() if n > 1}
+    drive = _read_json(folder / "drive.json")
+    rss_ok = all(r["growth_pct"] is not None and r["growth_pct"] <= MAX_RSS_GROWTH_PCT for r in rss.values())
+    cycle_ok = drift["drift_pct"] is not None and abs(drift["drift_pct"]) <= MAX_P99_DRIFT_PCT
+    ran_ok = early_exit is None and not respawned and up_rc == 0
+    last_cycle = _cycle_stats(all_cycles[-1:]) if all_cycles else {}
+    return {
+        "config": asdict(cfg), "folder": str(folder), "duration_s": round(end_s, 1), "sampler": procstat.source(),
+        "windows": {"warmup_s": warmup_s, "drift_window_s": window_s,
+                    "note": "minute 5 and 10-minute windows of an hour; the same fractions of a shorter run"},
+        "limits": {"max_rss_growth_pct": MAX_RSS_GROWTH_PCT, "max_p99_drift_pct": MAX_P99_DRIFT_PCT},
+        "samples": samples, "rss": rss, "cycle_drift": drift,
+        "cycle_all": dict(zip(("p50_ms", "p99_ms"), percentiles([c[1] for c in cycle_pts]))),
+        "deadline_misses": last_cycle.get("deadline_misses"), "overruns": last_cycle.get("overruns"),
+        "messages": messages, "drive": drive, "up_exit": up_rc, "early_exit": early_exit, "respawned": respawned,
+        "pass": {"rss": rss_ok, "cycle_p99": cycle_ok, "messages": messages["pass"], "ran": ran_ok,
+                 "all": rss_ok and cycle_ok and messages["pass"] and ran_ok},
+    }
+
+
+#: up's lines naming the node processes it started: "started a (pid 1), b (pid 2)", "a respawned (pid 3)"
+_STARTED = re.compile(r"up: started ([^\n]*)")
+_RESPAWNED = re.compile(r"up: (\w+) respawned \(pid (\d+)\)")
+
+
+def node_pids(text: str) -> dict[str, list[int]]:
+    """label -> every pid up started for it (respawns last), from up's output."""
+    out: dict[str, list[int]] = {}
+    for m in _STARTED.finditer(text):
+        for label, pid in re.findall(r"(\w+) \(pid (\d+)\)", m.group(1)):
+            out.setdefault(label, []).append(int(pid))
+    for label, pid in _RESPAWNED.findall(text):
+        out.setdefault(label, []).append(int(pid))
+    return out
+
+
+def _pid_counts(text: str) -> dict[str, int]:
+    return {k: len(v) for k, v in node_pids(text).items()}
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    import json
+
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def summary_lines(res: dict[str, Any]) -> list[str]:
+    """What the command prints."""
+    p = res["pass"]
+    lines = [f"soak {res['config']['mode']} {res['duration_s'] / 60:.1f} min on {res['config']['track']}: "
+             f"{'PASS' if p['all'] else 'FAIL'} (sampler {res['sampler']}; warm-up {res['windows']['warmup_s']:.0f} s, "
+             f"drift windows {res['windows']['drift_window_s']:.0f} s)"]
+    for lab, r in res["rss"].items():
+        lines.append(f"  RSS {lab:18s} {r['from_mb']} -> {r['to_mb']} MB ({r['growth_pct']} %)")
+    d = res["cycle_drift"]
+    lines.append(f"  cycle p99 first {d['first_p99_ms']} ms, last {d['last_p99_ms']} ms ({d['drift_pct']} %); "
+                 f"all p50/p99 {res['cycle_all']['p50_ms']}/{res['cycle_all']['p99_ms']} ms; deadline misses "
+                 f"{res['deadline_misses']}, overruns {res['overruns']}")
+    t = res["messages"]["total"]
+    lines.append(f"  messages: published {t['published']}, in the bag {t['in_bag']}, after the recorder's stop "
+                 f"{t['after_stop']}, lost {t['lost']}")
+    for topic, row in res["messages"]["topics"].items():
+        if not row["pass"]:
+            lines.append(f"    {topic}: {row}")
+    if res["drive"]:
+        lines.append(f"  drive: {res['drive'].get('laps')} laps, RMSE {res['drive'].get('tracking_rmse_m')} m")
+    if res["early_exit"] or res["respawned"] or res["up_exit"] != 0:
+        lines.append(f"  ran: up exit {res['up_exit']}, early exit {res['early_exit']}, respawned {res['respawned']}")
+    return lines
