@@ -57,6 +57,7 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
         sim_params["corner_mu"] = [float(v) for v in ep.corner_mu]
     driver = {"maneuver": ep.maneuver, "track": ep.track, "seed": int(ep.seed), "v_max": float(ep.v_max)}
     with environment(env), GraphMonitor(topics=()) as probe, NodeGraph(env=env, log_dir=log_dir) as graph:
+        graph.guard(probe)          # a node that dies (at start or mid-episode) ends the run at once, by name
         rec = graph.start("bag_recorder", params_files=[config_file("bag_recorder.yaml")],
                           params={"output": str(bag), "topics": list(RECORDED_TOPICS), "discovery_period": 0.1,
                                   "compression": compression})

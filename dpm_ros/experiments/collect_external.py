@@ -72,6 +72,7 @@ def record_external_episode(ep: Episode, bag: Path, settings: StackSettings, log
         driver["vehicle_config"] = str(Path(iface.external.vehicle).resolve())
     with environment(env), GraphMonitor(topics=("odom", "steering_cmd", "v_des"), interface=iface) as probe, \
             NodeGraph(env=env, log_dir=log_dir) as graph:
+        watch = graph.guard(probe, finishers=())   # a node of ours that dies ends the run at once, by name
         if iface.external.reset_service:       # before anything records or drives: no jump inside a bag
             _reset(probe, iface.external.reset_service, timeout)
         rec = graph.start("bag_recorder", params_files=[config_file("bag_recorder.yaml")],
@@ -104,8 +105,7 @@ def record_external_episode(ep: Episode, bag: Path, settings: StackSettings, log
         if not probe.spin_until(done, budget):
             raise CollectError(f"{ep.name}: {span():.1f} of {ep.duration:.1f} s of odometry within {budget:.0f} s "
                                f"(wall); logs in {log_dir}")
-        if not drv.running():
-            raise CollectError(f"{ep.name}: maneuver_driver exited {drv.returncode}; logs in {log_dir}")
+        watch.check()                  # the driver (or another node) ended: NodeDied names it
         n = len(probe.records["odom"])
         drv.stop(timeout=10.0)
         probe.spin_for(0.3)            # the last answers reach the recorder

@@ -95,6 +95,7 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     }
     with environment(env):  # the monitor lives in this process and must join the same domain
         with GraphMonitor() as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
+            graph.guard(mon)        # a node that dies (at start or mid-run) ends the run at once, by name
             graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")])
             driver_params = dict(cfg.driver_params)
             if cfg.profile is not None:

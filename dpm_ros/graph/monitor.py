@@ -206,6 +206,9 @@ class GraphMonitor(Node):
             self.subscriptions_by_key[key] = self.create_subscription(
                 msg_type, topic, self._recorder(key), q)
         self._closed = False
+        #: called on every spin of spin_for/spin_until (e.g. :meth:`DeathWatch.check`: a dead node
+        #: raises at once instead of the wait running out its timeout)
+        self.guard: Callable[[], None] | None = None
 
     # ---- recording ----------------------------------------------------------------------------
     def _recorder(self, key: str) -> Callable[[Any], None]:
@@ -289,6 +292,8 @@ class GraphMonitor(Node):
     # ---- spinning and waiting -----------------------------------------------------------------
     def spin_once(self, timeout: float = 0.05) -> None:
         self._executor.spin_once(timeout_sec=timeout)
+        if self.guard is not None:
+            self.guard()
 
     def spin_for(self, seconds: float) -> None:
         """Process callbacks for ``seconds`` of wall time (for draining, not for synchronising)."""

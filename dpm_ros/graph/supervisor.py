@@ -144,7 +144,7 @@ class Supervisor:
         now = self.clock()
         for proc in list(self.graph.processes):
             rc = proc.returncode
-            if rc is None or proc.label in self.pending:
+            if rc is None or proc.label in self.pending or getattr(proc, "stopped", False):   # stopped on purpose
                 continue
             if proc.label in self.finishers and rc == 0:
                 self.finished = proc.label
@@ -167,3 +167,52 @@ class Supervisor:
                 self.respawned.append((label, now))
                 self.say(f"up: {label} respawned (pid {new.pid})")
         return None
+
+
+class NodeDied(RuntimeError):
+    """A node of a run died and is not respawned: the message names it, how it ended, its last
+    error line and its log (one line, for the CLI's ``error:`` line)."""
+
+
+def last_error_line(log_path: Any, limit: int = 240) -> str:
+    """The node's last ERROR line (else its last line) from its log, for a one-line report."""
+    try:
+        with open(log_path, "rb") as f:
+            f.seek(0, 2)
+            f.seek(max(0, f.tell() - 16384))
+            lines = [ln.strip() for ln in f.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    errors = [ln for ln in lines if "ERROR" in ln or "Error" in ln]
+    line = (errors or lines or [""])[-1]
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
+class DeathWatch:
+    """The graph runners' use of :class:`Supervisor` (``demo``, ``experiment``, ``collect``,
+    ``profile-drive``): no respawn — a run must be one unbroken timeline — so the first node that
+    dies ends the run at once with :class:`NodeDied` instead of the runner waiting out its timeout
+    and then blaming the wrong thing.  ``finishers`` exit 0 at the normal end (the simulator).
+
+        watch = DeathWatch(graph, finishers=("vehicle_simulator",))
+        mon.spin_until(watch.until(lambda: len(mon.odom) > 0), timeout)   # raises NodeDied
+    """
+
+    def __init__(self, graph: Any, finishers: Iterable[str] = ("vehicle_simulator",)) -> None:
+        self.supervisor = Supervisor(graph, RespawnPolicy(nodes=()), say=lambda _m: None, finishers=finishers)
+
+    def check(self) -> None:
+        """Raise :class:`NodeDied` when a node (other than a finisher's clean exit) has ended."""
+        why = self.supervisor.poll()
+        if why is None:
+            return
+        proc = next((p for p in self.supervisor.graph.processes if why.startswith(f"node {p.label} ")), None)
+        tail = last_error_line(proc.log_path) if proc is not None else ""
+        raise NodeDied(why.replace("; not respawned", "; the run stops") + (f"; last log line: {tail}" if tail else ""))
+
+    def until(self, predicate: Callable[[], bool]) -> Callable[[], bool]:
+        """``predicate`` for a spin loop that first checks every node is alive."""
+        def check_then() -> bool:
+            self.check()
+            return predicate()
+        return check_then

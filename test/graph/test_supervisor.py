@@ -167,3 +167,25 @@ def test_up_refuses_bad_dds_and_respawn_settings_in_one_line(tmp_path, env, args
     assert res.stderr.strip().splitlines() == [f"dpm-ros up: error: {res.stderr.split('error: ', 1)[1].strip()}"]
     assert line in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "logs").exists()          # nothing started
+
+
+def test_death_watch_names_the_dead_node_and_ignores_planned_ends(tmp_path):
+    """The graph runners' watch (demo, experiment, collect, profile-drive): a dead node raises
+    NodeDied with its name, exit and last ERROR line; the simulator's clean end and a node stopped
+    on purpose do not."""
+    from dpm_ros.graph.supervisor import DeathWatch, NodeDied
+
+    log = tmp_path / "smppi_controller.log"
+    log.write_text("[INFO] starting\n[ERROR] [1.0] [smppi_controller]: cannot start: samples out of range\n")
+    pi, ctrl, sim = FakeProc("pi_controller", 11), FakeProc("smppi_controller", 12), FakeProc("vehicle_simulator", 13)
+    ctrl.log_path = str(log)
+    watch = DeathWatch(FakeGraph(pi, ctrl, sim))
+    watch.check()                                            # all alive
+    pi.returncode, pi.stopped = -2, True                     # stopped by the runner itself
+    sim.returncode = 0                                       # the normal end (max_duration)
+    assert watch.until(lambda: True)() is True
+    sim.returncode = None
+    ctrl.returncode = 2
+    with pytest.raises(NodeDied, match=r"node smppi_controller \(pid 12\) died: exit code 2; the run stops; "
+                                       r"log .*; last log line: \[ERROR\].*samples out of range"):
+        watch.until(lambda: True)()
