@@ -91,7 +91,6 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
     with environment(env):
         with GraphMonitor(topics=topics) as mon, NodeGraph(env=env, log_dir=log_dir) as graph:
             graph.guard(mon)        # a node that dies (at start or mid-run) ends the run at once, by name
-            graph.guard(mon)        # a node that dies (at start or mid-run) ends the run at once, by name
             if cfg.on_monitor is not None:
                 cfg.on_monitor(mon)
             rec = None

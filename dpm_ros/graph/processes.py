@@ -139,7 +139,6 @@ class NodeProcess:
         )
         self.pgid = self.popen.pid  # start_new_session: the child leads its own group
         self.stopped = False        # stop()/kill()/stop_all() asked it to end (a supervisor sees no death)
-        self.stopped = False        # stop()/kill()/stop_all() asked it to end (a supervisor sees no death)
 
     @property
     def pid(self) -> int:
@@ -263,17 +262,6 @@ class NodeGraph:
                 rc = p.kill()
             out[p.label] = rc
         return out
-
-    def guard(self, monitor: Any, finishers: Iterable[str] = ("vehicle_simulator",)) -> Any:
-        """Make ``monitor``'s waits end at once when a node of this graph dies (not a ``finishers``'
-        clean exit, not a node stopped on purpose): they raise
-        :class:`~dpm_ros.graph.supervisor.NodeDied` naming it and how it ended — the runners'
-        (demo, experiment, collect, profile-drive) use of ``dpm-ros up``'s :class:`Supervisor`."""
-        from dpm_ros.graph.supervisor import DeathWatch
-
-        watch = DeathWatch(self, finishers)
-        monitor.guard = watch.check
-        return watch
 
     def guard(self, monitor: Any, finishers: Iterable[str] = ("vehicle_simulator",)) -> Any:
         """Make ``monitor``'s waits end at once when a node of this graph dies (not a ``finishers``'
