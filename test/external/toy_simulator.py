@@ -5,6 +5,22 @@ driving_your_own_simulator.md.  It therefore shares no code with dpm_ros (it nev
 uses its own vehicle model: a dynamic single-track model with Fiala brush tyres, rear-wheel drive,
 a friction circle on the rear axle and a kinematic blend at low speed.
 
+Time modes (``time_mode``):
+
+* ``wall``: steps on a steady wall timer at ``rate_hz`` with whatever commands arrived last; stamps
+  are the ROS system time; no /clock.
+* ``sim``: the same paced stepping, ``time_factor`` x real time, on its own /clock.
+* ``lockstep``: synchronous mode, as real simulators offer it (CARLA's synchronous mode, CarMaker
+  with a co-simulation master): publishes /clock and ``odom(t_k)``, then steps only once a steering
+  command *and* a speed command stamped t_k (the answer to that odometry) have arrived, so a run
+  gives the same trajectory on an idle or a loaded machine.  While it waits it republishes
+  ``odom(t_k)`` every ``lockstep_resend`` wall seconds (lost best-effort messages, late joiners);
+  after ``lockstep_timeout`` wall seconds without the answer it steps anyway with the held commands
+  (and, once they are older than ``command_timeout``, its stale-command braking) and warns.  The
+  first step waits for the first commands without a timeout.  ``time_factor`` > 0 caps the pace at
+  that multiple of real time (a recorder must keep up with best-effort odometry); 0: as fast as
+  the commands come.
+
 Run:  python test/external/toy_simulator.py --ros-args -p time_mode:=sim -p max_duration:=10.0
 """
 
@@ -177,6 +193,8 @@ class ToySimulator(Node):
         self.wait_subs = int(d('wait_for_subscribers', 0))
         self.speed_input = d('speed_input', 'v_des')
         self.command_timeout = float(d('command_timeout', 0.5))
+        self.lockstep_timeout = float(d('lockstep_timeout', 1.0))
+        self.lockstep_resend = float(d('lockstep_resend', 0.1))
         odom_topic = d('odom_topic', '/vehicle/odom')
         steering_topic = d('steering_topic', '/vehicle/steering_cmd')
         v_des_topic = d('v_des_topic', '/vehicle/v_des')
@@ -188,15 +206,17 @@ class ToySimulator(Node):
         defaults = CarParams()
         params = CarParams(**{n: float(d(n, getattr(defaults, n))) for n in
                               ('mass', 'yaw_inertia', 'lf', 'lr', 'cf', 'cr', 'mu', 'g')})
-        if self.time_mode not in ('wall', 'sim'):
-            raise ValueError(f"time_mode must be 'wall' or 'sim', not {self.time_mode!r}")
+        if self.time_mode not in ('wall', 'sim', 'lockstep'):
+            raise ValueError(f"time_mode must be 'wall', 'sim' or 'lockstep', not {self.time_mode!r}")
         if self.speed_input not in ('v_des', 'pedals'):
             raise ValueError(f"speed_input must be 'v_des' or 'pedals', not {self.speed_input!r}")
         if reliability not in ('reliable', 'best_effort'):
             raise ValueError("odom_reliability must be 'reliable' or 'best_effort', "
                              f"not {reliability!r}")
-        if self.rate_hz <= 0 or self.time_factor <= 0:
-            raise ValueError('rate_hz and time_factor must be > 0')
+        if self.rate_hz <= 0 or (self.time_factor <= 0 and self.time_mode != 'lockstep'):
+            raise ValueError('rate_hz and time_factor must be > 0 (time_factor 0: lockstep only)')
+        if self.lockstep_timeout <= 0 or self.lockstep_resend <= 0:
+            raise ValueError('lockstep_timeout and lockstep_resend must be > 0')
         if self.get_parameter('use_sim_time').value:  # our pacing is a steady wall clock
             self.get_logger().warning('use_sim_time is not supported (steady wall pacing): '
                                       'forcing false')
@@ -210,8 +230,9 @@ class ToySimulator(Node):
         cmd_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE)
         self.odom_pub = self.create_publisher(Odometry, odom_topic, odom_qos)
+        self.sim_clock = self.time_mode in ('sim', 'lockstep')
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', QoSProfile(
-            depth=10, reliability=ReliabilityPolicy.RELIABLE)) if self.time_mode == 'sim' else None)
+            depth=10, reliability=ReliabilityPolicy.RELIABLE)) if self.sim_clock else None)
         self.create_subscription(JointState, steering_topic, self._on_steering, cmd_qos)
         if self.speed_input == 'v_des':
             self.create_subscription(TwistStamped, v_des_topic, self._on_v_des, cmd_qos)
@@ -229,8 +250,14 @@ class ToySimulator(Node):
         self.steer_stamp = self.speed_stamp = -1  # newest command stamps (out-of-order filter)
         self._clear_commands()
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        period = 1.0 / (self.rate_hz * (self.time_factor if self.time_mode == 'sim' else 1.0))
-        self.create_timer(period, self._tick, clock=self.steady)
+        self.waits = self.timeouts = 0   # lockstep: steps taken without the answer (timeouts)
+        self.last_send_ns = 0            # lockstep: when odom(t_k) was last (re)published
+        self.min_step_ns = (int(self.dt_ns / self.time_factor) if self.time_factor > 0 else 0)
+        if self.time_mode == 'lockstep':  # poll: pace cap, resends, timeout; commands step at once
+            self.create_timer(0.005, self._lockstep_poll, clock=self.steady)
+        else:
+            period = 1.0 / (self.rate_hz * (self.time_factor if self.time_mode == 'sim' else 1.0))
+            self.create_timer(period, self._tick, clock=self.steady)
         self.get_logger().info(f'toy_simulator: time_mode {self.time_mode}, speed_input '
                                f'{self.speed_input}, odometry on {odom_topic} at {self.rate_hz} Hz')
 
@@ -274,6 +301,7 @@ class ToySimulator(Node):
             return self._reject('steering command: missing or non-finite "steering" joint')
         if self._fresh(msg, 'steer_stamp', 'steering command'):
             self.steer = _clip(vals[0], -self.car.p.steer_max, self.car.p.steer_max)
+            self._lockstep_poll()
 
     def _on_v_des(self, msg: TwistStamped):
         v = float(msg.twist.linear.x)
@@ -294,6 +322,7 @@ class ToySimulator(Node):
         if self.stale:
             self.stale = False
             self.get_logger().info(f'{self.speed_input} commands are back')
+        self._lockstep_poll()
 
     def _speed_input(self) -> dict:
         """The speed command to apply now; stale (or none yet) means: brake to a stop."""
@@ -315,6 +344,7 @@ class ToySimulator(Node):
 
     # ------------------------------------------------------------------------------ stepping
     def _tick(self):
+        """Paced stepping (wall and sim modes)."""
         if self.done:
             return
         now = self.steady.now().nanoseconds
@@ -335,8 +365,49 @@ class ToySimulator(Node):
             self.get_logger().info(f'max_duration {self.max_duration} s reached: stopping')
             self.done = True
 
+    def _lockstep_poll(self):
+        """Lockstep: step once both commands answer odom(t_k) (or after the timeout); else resend."""
+        if self.time_mode != 'lockstep' or self.done:
+            return
+        now = self.steady.now().nanoseconds
+        if not self.started:
+            if self.odom_pub.get_subscription_count() < self.wait_subs:
+                return
+            self.started = True
+            self.last_steady_ns = now
+            return self._publish()
+        t_k = self.t0_ns + self.elapsed_ns
+        answered = self.steer_stamp >= t_k and self.speed_stamp >= t_k
+        waited = (now - self.last_steady_ns) / 1e9
+        first = self.elapsed_ns == 0 and (self.steer_stamp < 0 or self.speed_stamp < 0)
+        if answered:
+            if now - self.last_steady_ns < self.min_step_ns:
+                return               # the pace cap; the poll timer steps it
+        elif first or waited < self.lockstep_timeout:
+            if (now - self.last_send_ns) / 1e9 >= self.lockstep_resend:
+                self._publish()      # resend odom(t_k): a lost message or a late subscriber
+            if first and waited >= 5.0 * (1 + self.waits):
+                self.waits += 1
+                self.get_logger().info('lockstep: waiting for the first commands at t_0')
+            return
+        else:
+            self.timeouts += 1
+            self.get_logger().warning(
+                f'lockstep: no answer to t={t_k / 1e9:.1f} s within {self.lockstep_timeout:g} s: '
+                f'stepping with the held commands ({self.timeouts} timeouts; the run now depends on '
+                'timing)', throttle_duration_sec=2.0)
+        self.last_steady_ns = now
+        self.car.step(self.dt_ns / 1e9, self.steer, **self._speed_input())
+        self.elapsed_ns += self.dt_ns
+        self._publish()
+        if self.max_duration > 0 and self.elapsed_ns >= self.max_duration * 1e9 - 1e3:
+            self.get_logger().info(f'max_duration {self.max_duration} s reached: stopping '
+                                   f'({self.timeouts} lockstep timeouts)')
+            self.done = True
+
     def _publish(self):
-        if self.time_mode == 'sim':
+        self.last_send_ns = self.steady.now().nanoseconds
+        if self.sim_clock:
             stamp_ns = self.t0_ns + self.elapsed_ns
             clk = ClockMsg()
             clk.clock.sec, clk.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
