@@ -43,8 +43,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("realtime", "lockstep"), default=None)
     p.add_argument("--record", type=Path, default=None, help="bag directory")
     p.add_argument("--duration", type=float, default=None,
-                   help="[s sim; with --external: wall seconds from 'controller ready', whenever your "
-                        "simulator starts] 0 = until Ctrl-C")
+                   help="[s sim; with --external: from 'controller ready', whenever your simulator starts: "
+                        "seconds of its clock (odometry stamps) with use_sim_time, else wall seconds] "
+                        "0 = until Ctrl-C")
     p.add_argument("--external", action="store_true", help="drive an external simulator (no vehicle_simulator)")
     p.add_argument("--interface", type=Path, default=None, help="topic contract YAML (default: config/interface.yaml)")
     p.add_argument("--model", type=Path, default=None,
@@ -182,9 +183,35 @@ def wait_until_ready(probe, graph, ctrl, timeout: float, log_dir) -> None:
                            f"node logs in {log_dir}")
 
 
-def supervise(probe, graph, sup, t_end: float | None) -> str | None:
+class SimClockEnd:
+    """``--duration`` on an external simulator's own clock (``use_sim_time``): true once the odometry
+    stamps span ``duration`` from the first one after "controller ready".  Why: a simulator in
+    synchronous (lockstep) mode runs as fast as the nodes answer, so wall seconds would make the
+    drive's length depend on the machine's load."""
+
+    def __init__(self, probe, duration: float) -> None:
+        self.probe, self.duration_ns = probe, round(duration * 1e9)
+        self.first: int | None = None
+        self.last = 0
+
+    def restart(self) -> None:
+        self.probe.records["odom"].clear()
+        self.first = None
+
+    def __call__(self) -> bool:
+        recs = self.probe.records["odom"]
+        if recs:
+            stamps = [r.t_ns for r in recs]
+            recs.clear()
+            self.first = min(stamps) if self.first is None else self.first
+            self.last = max(self.last, *stamps)
+        return self.first is not None and self.last - self.first >= self.duration_ns - 1000
+
+
+def supervise(probe, graph, sup, t_end: float | None, until=None) -> str | None:
     """The running graph: report deaths, respawn, say when a respawned node is ready and the loop
-    resumed.  Returns why the graph must stop (an error), or None at the normal end."""
+    resumed.  Returns why the graph must stop (an error), or None at the normal end (``t_end`` on
+    the wall clock, or ``until()`` true)."""
     announced = {str(p.pid) for p in graph.processes if p.label == "smppi_controller"}
     last_seen: dict[str, float] = {}
     resuming: dict[str, float] = {}
@@ -203,7 +230,7 @@ def supervise(probe, graph, sup, t_end: float | None) -> str | None:
         why = sup.poll()
         if why is not None:
             return why
-        if sup.finished is not None:
+        if sup.finished is not None or (until is not None and until()):
             return None
         for label, when in sup.respawned[n_respawned:]:
             resuming[label] = when
@@ -238,14 +265,19 @@ def run(args: argparse.Namespace) -> int:
     iface = interface_of(settings)
     duration = float(cfg.get("duration") or 0.0)
     env = session_env()
+    sim_clock = settings.external and iface.external.use_sim_time and duration > 0
     where = (f"external simulator ({iface.source}; {iface.external.speed_command}, "
              f"{'sim' if iface.external.use_sim_time else 'wall'} time, trigger {iface.external.controller_trigger})"
              if settings.external else f"{settings.track} (μ {cfg.get('mu')}), {cfg.get('mode', 'realtime')}")
     print(f"up: {settings.controller.upper()} on {where}, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, "
           f"logs in {args.log_dir}; Ctrl-C, SIGTERM or SIGHUP stops")
     print(f"up: DDS {describe_dds(env)}; {policy.describe()}")
+    if settings.external and duration > 0:
+        print(f"up: --duration {duration:g} s of " + ("the simulator's clock (use_sim_time)" if sim_clock
+                                                     else "wall time") + " from 'controller ready'")
     why = None
-    with environment(env), GraphMonitor(topics=PROBE_TOPICS, interface=iface) as probe, \
+    with environment(env), GraphMonitor(topics=PROBE_TOPICS + (("odom",) if sim_clock else ()),
+                                        interface=iface) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph, report_recorder(args, iface) as report:
         try:
             procs = start_stack(graph, settings)
@@ -255,6 +287,9 @@ def run(args: argparse.Namespace) -> int:
             ctrl = procs["smppi_controller"]
             wait_until_ready(probe, graph, ctrl, READY_TIMEOUT_S, args.log_dir)
             print(f"up: smppi_controller ready (pid {ctrl.pid})")
+            until = SimClockEnd(probe, duration) if sim_clock else None
+            if until is not None:
+                until.restart()
             if report is not None:
                 report.restart()            # the report (like --duration) counts from "controller ready"
             if settings.record:
@@ -279,9 +314,9 @@ def run(args: argparse.Namespace) -> int:
                                        params={**sim, **settings.node_params.get("vehicle_simulator", {})})
                 print(f"up: started vehicle_simulator (pid {sim_proc.pid})")
                 finishers = ("vehicle_simulator",)     # its clean exit at max_duration ends the run
-            t_end = time.monotonic() + duration if settings.external and duration > 0 else None
+            t_end = time.monotonic() + duration if settings.external and duration > 0 and not sim_clock else None
             sup = Supervisor(graph, policy, finishers=finishers)
-            why = supervise(probe, graph, sup, t_end)
+            why = supervise(probe, graph, sup, t_end, until)
             if why is not None:
                 print(f"up: {why}; stopping the graph")
         except GraphStopped as stop:

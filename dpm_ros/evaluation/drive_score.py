@@ -29,10 +29,17 @@ def deadline_misses(odom: Sequence[tuple[int, float]], commands: Sequence[tuple[
     """Odometry periods the controller did not answer in time: for each odometry message k (stamp
     t_k, arrival w_k) but the last, no steering command stamped t_k or later arrived before
     odometry k+1 did.  ``odom`` and ``commands`` are (stamp ns, wall arrival s) pairs as seen by one
-    observer; counted from the first command on (start-up is not a miss)."""
+    observer; counted from the first command on (start-up is not a miss).  A repeated stamp (a
+    lockstep simulator's resend while it waits for the answer) is the same period: only its first
+    arrival counts, so waiting for a slow plan is no miss, stepping without the answer is."""
     if not commands or len(odom) < 2:
         return 0
-    od = sorted(odom, key=lambda r: r[1])
+    first_arrival: dict[int, float] = {}
+    for t_k, w_k in odom:
+        first_arrival[t_k] = min(w_k, first_arrival.get(t_k, w_k))
+    od = sorted(first_arrival.items(), key=lambda r: r[1])
+    if len(od) < 2:
+        return 0
     cmd = sorted(commands, key=lambda r: r[1])
     first = cmd[0][1]
     misses, j = 0, 0

@@ -75,3 +75,9 @@ def test_deadline_misses_are_unanswered_odometry_periods():
     late = [c for c in answered if c[0] not in (4, 5)] + [(3, 0.45)]   # periods 4 and 5: only an old stamp
     assert deadline_misses(odom, late) == 2
     assert deadline_misses(odom, [(k, 0.1 * k + 0.02) for k in range(5, 10)]) == 0   # start-up is no miss
+    # a lockstep resend of stamp 4 while the slow plan for 4 is computed is the same period: no miss
+    lock = [(k, 0.1 * k) for k in range(5)] + [(4, 0.5), (4, 0.6)] + [(k, 0.1 * k + 0.3) for k in range(5, 10)]
+    slow = [(k, w + 0.02) for k, w in lock if k != 4] + [(4, 0.65)]
+    assert deadline_misses(lock, slow) == 0
+    stepped = [(k, w) for k, w in lock if k != 4] + [(4, 0.4)]    # the sim stepped on without the answer to 4
+    assert deadline_misses(stepped, [c for c in slow if c[0] != 4] + [(4, 0.85)]) == 1
