@@ -38,22 +38,59 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--in-process", action="store_true", help="run in this process instead of over the ROS graph")
     p.add_argument("--out", type=Path, default=None, help="default: results/<name>")
     p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes'")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a smppi_controller setting for every controller alike (YAML value), e.g. samples=512")
+    p.add_argument("--set", action="append", default=[], metavar="[NODE.]NAME=VALUE",
+                   help="override a parameter for every controller alike (YAML value), the syntax of 'dpm-ros up --set': "
+                   "smppi_controller.samples=512 (a bare NAME is a smppi_controller setting, e.g. samples=512) or "
+                   "dpm_estimator.c_alpha_threshold=110000 (DPM-R's estimator, in-process and over the graph alike)")
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (each deterministic, 1 torch thread)")
     p.add_argument("--report-only", action="store_true",
                    help="rebuild README and plots from an existing results.json and run logs (no driving)")
     p.set_defaults(func=run)
 
 
-def _drive_and_save(r, in_process: bool, overrides: dict, out: Path, progress: bool = False) -> dict:
+def split_overrides(items: list[str], in_process: bool) -> tuple[dict, dict]:
+    """``--set`` items -> (smppi_controller settings, dpm_estimator parameters), each checked now (a typo
+    fails before an hour of driving).  ``node.param=value`` is :mod:`dpm_ros.graph.overrides`' syntax
+    (``dpm-ros up --set``); a bare ``NAME=VALUE`` stays a controller setting (the older form)."""
+    import math
+
+    from dpm_ros.experiments.control_experiments import ESTIMATOR_IN_PROCESS
+    from dpm_ros.graph.overrides import check, parse_set
+
+    bare = [i for i in items if "." not in i.partition("=")[0]]
+    for item in bare:
+        if "=" not in item:
+            raise ValueError(f"--set wants NAME=VALUE or node.NAME=VALUE, got {item!r}")
+    nodes = parse_set([i if i not in bare else f"smppi_controller.{i}" for i in items])
+    other = sorted(set(nodes) - {"smppi_controller", "dpm_estimator"})
+    if other:
+        raise ValueError(f"experiment --set sets smppi_controller.* and dpm_estimator.* only, not {', '.join(other)} "
+                         "(the simulator's track and μ are the experiment's own)")
+    ctrl = dict(nodes.get("smppi_controller", {}))
+    est = check({"dpm_estimator": nodes["dpm_estimator"]})["dpm_estimator"] if "dpm_estimator" in nodes else {}
+    if "model" in est:
+        raise ValueError("dpm_estimator.model follows the controller's model: set smppi_controller.model instead")
+    if in_process and set(est) - set(ESTIMATOR_IN_PROCESS):
+        raise ValueError(f"--in-process applies dpm_estimator.{', '.join(ESTIMATOR_IN_PROCESS)} only, not "
+                         f"{', '.join(sorted(set(est) - set(ESTIMATOR_IN_PROCESS)))} (a node parameter: run over the graph)")
+    est = {k: v for k, v in est.items() if not (isinstance(v, float) and math.isnan(v))}   # NaN = the configured one
+    if ctrl:
+        from dpm_ros.mppi.settings import load_controller_settings
+
+        load_controller_settings(overrides=ctrl)               # unknown names fail now, not after an hour
+    return ctrl, est
+
+
+def _drive_and_save(r, in_process: bool, overrides: dict, out: Path, progress: bool = False,
+                    estimator: dict | None = None) -> dict:
     """One run → its summary row (its log saved under ``out/runs``); a top-level function for worker processes."""
     from tqdm import tqdm
 
     from dpm_ros.experiments.control_experiments import drive, save_run, summary_row
     from dpm_ros.track import load_track
 
-    res = drive(r, in_process, overrides=overrides, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=progress)
+    res = drive(r, in_process, overrides=overrides, log_dir=out / "logs" / f"{r.controller}_mu{r.mu}", progress=progress,
+                estimator=estimator)
     save_run(out, r, res)
     tqdm.write(f"{r.controller:>5} μ {r.mu}: {res.laps_completed}/{r.laps} laps, RMSE {res.rmse:.3f} m, "
                f"mean {res.mean_speed:.2f} m/s{' (left the track)' if res.left_track else ''}")
@@ -84,19 +121,11 @@ def run(args: argparse.Namespace) -> int:
     prov = {"command": command_line(args.argv), "git": git_commit(),
             "mode": "in-process" if args.in_process else "ROS graph, lockstep",
             **({"track": "racetrack"} if args.name == "racetrack" else {})}
-    import yaml
-
-    overrides = {}
-    for item in args.set:
-        if "=" not in item:
-            raise ValueError(f"--set wants NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        overrides[k.strip()] = yaml.safe_load(v)
+    overrides, estimator = split_overrides(args.set, args.in_process)
     if overrides:
-        from dpm_ros.mppi.settings import load_controller_settings
-
-        load_controller_settings(overrides=overrides)          # unknown names fail now, not after an hour
         prov["overrides"] = overrides
+    if estimator:
+        prov["estimator_overrides"] = estimator
     rows = []
     if args.report_only:
         import json
@@ -111,13 +140,14 @@ def run(args: argparse.Namespace) -> int:
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
-            futures = [pool.submit(_drive_and_save, r, args.in_process, overrides, out) for r in todo]
+            futures = [pool.submit(_drive_and_save, r, args.in_process, overrides, out, False, estimator)
+                       for r in todo]
             for fut in tqdm(futures, desc=f"experiment {args.name}", unit="run"):
                 rows.append(fut.result())
                 write_results(out, rows, prov)
     else:
         for r in tqdm(todo, desc=f"experiment {args.name}", unit="run"):
-            rows.append(_drive_and_save(r, args.in_process, overrides, out, progress=True))
+            rows.append(_drive_and_save(r, args.in_process, overrides, out, progress=True, estimator=estimator))
             write_results(out, rows, prov)     # partial results survive an interrupted run
     figs = []
     notes = args.notes.read_text() if args.notes else ""

@@ -61,9 +61,14 @@ def check_mode(controller: str, in_process: bool) -> None:
                          "(over the graph the controller never receives ground truth)")
 
 
+#: the dpm_estimator parameters an in-process run applies (the others are the node's transport)
+ESTIMATOR_IN_PROCESS = ("c_alpha_threshold",)
+
+
 def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Path | None = None,
-          progress: bool = False):
-    """One run → :class:`~dpm_ros.experiments.closed_loop.ClosedLoopResult`."""
+          progress: bool = False, estimator: dict | None = None):
+    """One run → :class:`~dpm_ros.experiments.closed_loop.ClosedLoopResult`.  ``overrides``: smppi_controller
+    settings; ``estimator``: dpm_estimator parameters (DPM-R only; in-process: :data:`ESTIMATOR_IN_PROCESS`)."""
     from dpm_ros.track import load_track
 
     track = load_track(run.track, mu=run.mu)
@@ -83,7 +88,8 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
         est = None
         if ctrl["risk_aware"]:                 # DPM-R's estimator runs the controller's own DPM
             dpm = resolve_model(str(v["model"]))[0]
-            est = LatentEstimator(dpm, configured_threshold(str(v["model"]), dpm))
+            th = (estimator or {}).get("c_alpha_threshold")
+            est = LatentEstimator(dpm, configured_threshold(str(v["model"]), dpm) if th is None else float(th))
         model, on_state = oracle_model(track, str(v["model"])) if run.controller == "oracle" else (None, None)
         return run_closed_loop(track, build_controller(v, track, model=model), est, laps=run.laps,
                                max_time=max_time, progress=progress, on_state=on_state)
@@ -91,7 +97,8 @@ def drive(run: Run, in_process: bool, overrides: dict | None = None, log_dir: Pa
 
     return run_graph_closed_loop(GraphLoopConfig(track=run.track, mu=run.mu, laps=run.laps, max_time=max_time,
                                                  controller=ctrl,
-                                                 estimator={"model": str(ctrl.get("model", "dpm"))} if ctrl["risk_aware"] else None,
+                                                 estimator={**(estimator or {}), "model": str(ctrl.get("model", "dpm"))}
+                                                 if ctrl["risk_aware"] else None,
                                                  log_dir=log_dir), progress=progress)
 
 
