@@ -122,6 +122,8 @@ class AnytimePolicy:
 
     def counters(self) -> tuple[tuple[str, object], ...]:
         """Key/values for the controller's diagnostics (msg_docs/diagnostics.md)."""
-        return (("samples_max", self.samples), ("samples_min", self.ladder[-1]),
+        return (("samples_max", self.samples), ("samples_min", self.ladder[-1]), ("samples_next", self.k),
                 ("samples_steps_down", self.steps_down), ("samples_steps_up", self.steps_up),
-                ("over_budget_plans", self.over_budget), ("cycle_budget_ms", 1000.0 * self.budget_s))
+                ("over_budget_plans", self.over_budget), ("cycle_budget_ms", 1000.0 * self.budget_s),
+                ("last_cycle_ms", 1000.0 * self.last_cycle_s),
+                *((f"plans_at_{k}", self.used[k]) for k in self.ladder))   # every plan, late ones too
