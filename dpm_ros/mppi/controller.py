@@ -5,9 +5,11 @@ experiments call it the same way, so the graph in lockstep and in-process give t
 
 Failure paths (``ControlOutput.fallback``, counted in ``DrivingController.fallbacks``):
 ``"infeasible"`` — no sample had a finite cost, the previous plan shifted is applied (SMPPI);
-``"non_finite_input"`` — state, pose, stamp or v_ref not finite: no plan, the steering is held
-and v_des ramps down at ``fallback_decel`` (the safe stop through the PI, see
-``dpm_ros.control.safe_stop``); the history restarts.  Never a NaN command.
+``"non_finite_input"`` — state, pose, stamp or v_ref not finite: no plan; the steering follows
+the safe stop's law (:meth:`dpm_ros.control.safe_stop.SafeStop.steering`: the path curvature at
+the cut held, a yaw rate beyond it damped; held where vx, vy, r are not measurable) and v_des
+ramps down at ``fallback_decel`` (the safe stop through the PI); the history restarts.  Never a
+NaN command.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 import torch
 
 from dpm_ros.control.history import StateHistory
+from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig
 from dpm_ros.mppi.anytime import AnytimePolicy
 from dpm_ros.mppi.config import SMPPIConfig
 from dpm_ros.mppi.costs import CostFunction
@@ -68,6 +71,9 @@ class DrivingController:
         self._v_ref_prev: float | None = None
         self.fallback_decel = float(fallback_decel)
         self.fallbacks: Counter[str] = Counter({name: 0 for name in FALLBACKS})
+        # the non-finite-input fallback's steering: the safe stop's law (one law, msg_docs/failsafe.md)
+        self.safe_stop = SafeStop(SafeStopConfig(max_steer=float(config.steer_limit)))
+        self._last_state: np.ndarray | None = None     # the newest finite (vx, vy, r) planned on
         # realtime only (trigger timer): K per plan from the measured cycle; None = always config.samples
         self.anytime: AnytimePolicy | None = None
         self._clock = time.perf_counter
@@ -142,6 +148,8 @@ class DrivingController:
         self.history.reset()
         self.smppi.reset()
         self._v_ref_prev = None
+        self.safe_stop.stop()
+        self._last_state = None
 
     def v_ref(self, delta_c_alpha: float | None) -> float:
         if self.risk is None:
@@ -159,13 +167,13 @@ class DrivingController:
         x = _floats(state, 3)
         p = _floats(pose, 3)
         if x is None or p is None or not isinstance(stamp_ns, (int, np.integer)):
-            return self.fallback(delta_c_alpha)
+            return self.fallback(delta_c_alpha, x)
         if not self.history.is_contiguous_with(stamp_ns):
             self.smppi.reset(tuple(self.history.last_action))
         window = self.history.window(stamp_ns, x)
         v_ref = self.v_ref(delta_c_alpha)
         if not math.isfinite(v_ref):
-            return self.fallback(delta_c_alpha)
+            return self.fallback(delta_c_alpha, x)
         policy = self.anytime
         if policy is None:
             plan = self.smppi.plan(torch.as_tensor(window), torch.as_tensor(p), v_ref, n_rollouts=n_rollouts)
@@ -175,19 +183,34 @@ class DrivingController:
                                    samples=k)
             policy.update(self._clock() - t0, k)    # this cycle (history, plan) sets the next K
         steer, v_des = plan.action
+        self.safe_stop.stop()                          # planning again: a fallback's stop is over
+        self._last_state = x
         self.history.push(int(stamp_ns), x, (steer, v_des))
         if plan.fallback is not None:
             self.fallbacks[plan.fallback] += 1
         return ControlOutput(steer, v_des, v_ref, plan, plan.fallback)
 
-    def fallback(self, delta_c_alpha: float | None = None) -> ControlOutput:
-        """The answer to a non-finite input: steering held, v_des one period lower at ``fallback_decel``."""
+    def fallback(self, delta_c_alpha: float | None = None, state=None) -> ControlOutput:
+        """The answer to a non-finite input: the safe stop's steering law from the measured (vx, vy, r)
+        ``state`` (its finite part: a NaN pose still leaves the yaw rate measurable; none, the
+        angle is held), v_des one period lower at ``fallback_decel``.
+
+        The stop starts at the first fallback from that state (else the last one planned on) and
+        the last command's steering; it ends with the next plan."""
         self.fallbacks["non_finite_input"] += 1
         steer, v_des = (float(a) for a in self.history.last_action)
         if not (math.isfinite(steer) and math.isfinite(v_des)):
             steer, v_des = 0.0, 0.0
         cfg = self.smppi.config
         steer = min(max(steer, -cfg.steer_limit), cfg.steer_limit)
+        x = _floats(state, 3) if state is not None else None
+        stop = self.safe_stop
+        if not stop.active:
+            if stop.config.max_steer != cfg.steer_limit:
+                stop.config = SafeStopConfig(max_steer=float(cfg.steer_limit))
+            cut = x if x is not None else self._last_state
+            stop.start(*(cut if cut is not None else (v_des, 0.0, 0.0)), steer)
+        steer = stop.steering(*(x if x is not None else (math.nan,) * 3), cfg.dt)
         v_des = min(max(v_des - self.fallback_decel * cfg.dt, cfg.speed_min), cfg.speed_max)
         self.history.reset()
         self.history.last_action = np.array([steer, v_des])

@@ -8,8 +8,10 @@ the plan's command is published as soon as it is ready, if that is before the ti
 sends exactly one command: when the plan misses the deadline, when the previous plan is still
 running at a tick (an **overrun**), or when no new odometry came, it is the previous plan shifted
 by the ticks since it was made (its open-loop continuation), and it is counted.  No odometry for
-``stale_ticks`` ticks: the steering held and v_des ramping down by ``stop_step`` per tick (the
-safe stop, msg_docs/failsafe.md).  A late plan is never published (that
+``stale_ticks`` ticks (or none planned yet): a "stop" — v_des ramping down by ``stop_step`` per
+tick and, given a ``safe_stop``, the steering of the safe stop's law from the newest measured
+state (:meth:`dpm_ros.control.safe_stop.SafeStop.steering`: the cut's path curvature held, a
+yaw rate beyond it damped; msg_docs/failsafe.md), else the steering held.  A late plan is never published (that
 would break the rate), but it becomes the fallback.
 No ROS import: the node passes in ``plan`` and ``publish``; tests drive ``tick()`` by hand.
 """
@@ -25,6 +27,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from dpm_ros.control.safe_stop import SafeStop
 
 log = logging.getLogger("dpm_ros.realtime")
 
@@ -58,14 +62,19 @@ Publish = Callable[[int, float, float, str, "PlanOutput | None"], None]
 
 
 class RealtimeLoop:
-    def __init__(self, plan: Plan, publish: Publish, stale_ticks: int = 5, stop_step: float = math.inf) -> None:
+    def __init__(self, plan: Plan, publish: Publish, stale_ticks: int = 5, stop_step: float = math.inf,
+                 safe_stop: SafeStop | None = None, dt: float = 0.1) -> None:
         """``stop_step`` [m/s per tick]: a "stop" lowers v_des from the last one sent by this much per
-        tick (the safe stop's deceleration × dt, msg_docs/failsafe.md); inf = v_des 0 at once."""
+        tick (the safe stop's deceleration × dt, msg_docs/failsafe.md); inf = v_des 0 at once.
+        ``safe_stop``: a stop steers by its law from the newest payload's ``vx``, ``vy``, ``r`` every
+        ``dt`` [s] (a payload without them: the angle held); None: the steering held."""
         if stale_ticks < 1:
             raise ValueError("stale_ticks must be >= 1")
         if not stop_step > 0:
             raise ValueError("stop_step must be > 0")
         self.stop_step = float(stop_step)
+        self.safe_stop = safe_stop
+        self.dt = float(dt)
         self._last_v = 0.0
         self._plan, self._publish = plan, publish
         self.stale_ticks = int(stale_ticks)
@@ -119,7 +128,7 @@ class RealtimeLoop:
         stamp, payload, arrived = latest
         if tick - arrived > self.stale_ticks:
             self.stats.stale += 1
-            self._send(stamp, self._last_steer, self._stop_v(), "stop", None)
+            self._send(stamp, self._stop_steer(payload), self._stop_v(), "stop", None)
             return "stale"
         if busy:
             self.stats.overruns += 1
@@ -170,8 +179,10 @@ class RealtimeLoop:
     def _send_fallback(self, stamp: int, tick: int) -> None:
         with self._lock:
             fb = self._fallback
-        if fb is None:                      # nothing planned yet: slow down, wheel held
-            self._send(stamp, self._last_steer, self._stop_v(), "stop", None)
+        if fb is None:                      # nothing planned yet: slow down, the stop's steering
+            latest = self._latest
+            self._send(stamp, self._stop_steer(latest[1] if latest is not None else None), self._stop_v(), "stop",
+                       None)
             return
         made, actions = fb
         j = min(max(tick - made, 0), len(actions) - 1)
@@ -180,7 +191,20 @@ class RealtimeLoop:
     def _stop_v(self) -> float:
         return max(0.0, self._last_v - self.stop_step)
 
+    def _stop_steer(self, payload: Any) -> float:
+        """One period of the stop's steering: the safe stop's law on the measured state (started at
+        the first stop from it and the last steering sent), or the last steering held."""
+        stop = self.safe_stop
+        if stop is None:
+            return self._last_steer
+        vx, vy, r = (float(getattr(payload, k, math.nan)) for k in ("vx", "vy", "r"))
+        if not stop.active:
+            stop.start(vx, vy, r, self._last_steer)
+        return stop.steering(vx, vy, r, self.dt)
+
     def _send(self, stamp: int, steer: float, v_des: float, kind: str, out: PlanOutput | None) -> None:
+        if kind != "stop" and self.safe_stop is not None:
+            self.safe_stop.stop()            # a plan (or its shifted continuation) drives again
         self._last_steer = steer
         self._last_v = v_des
         self._publish(stamp, steer, v_des, kind, out)

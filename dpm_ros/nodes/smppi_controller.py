@@ -31,6 +31,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
+from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig
 from dpm_ros.mppi.settings import DEFAULTS
 from dpm_ros.nodes import diagnostics
 from dpm_ros.nodes.errors import NodeConfigError
@@ -231,7 +232,10 @@ class SmppiControllerNode(Node):
             dt = self.core.smppi.config.dt
             self.loop = RealtimeLoop(self._plan_job, self._publish_job,
                                      stale_ticks=max(1, math.ceil(p["odom_timeout"] / dt - 1e-9)),
-                                     stop_step=self.core.fallback_decel * dt)   # the safe stop's ramp
+                                     stop_step=self.core.fallback_decel * dt,   # the safe stop's ramp
+                                     # and its steering law (one law with the core's fallback, failsafe.md)
+                                     safe_stop=SafeStop(SafeStopConfig(max_steer=float(self.core.smppi.config.steer_limit))),
+                                     dt=dt)
             # The period is kept on the node's clock (sim time with use_sim_time, else wall time), polled
             # from a steady 100 Hz timer: rclpy's timers on ROS time were seen here to skip periods
             # when /clock arrives while the worker thread plans.
@@ -355,8 +359,8 @@ class SmppiControllerNode(Node):
             return
         if not all(math.isfinite(v) for v in state[1:]):
             with self._core_lock:                    # the core's documented fallback: no plan, no NaN
-                out = self.core.fallback()
-            self.get_logger().warning(f"non-finite odometry: steering held at {out.steer:.3f} rad, v_des ramping "
+                out = self.core.fallback(state=(state.vx, state.vy, state.r))
+            self.get_logger().warning(f"non-finite odometry: safe-stop steering {out.steer:.3f} rad, v_des ramping "
                                       f"down ({out.v_des:.2f} m/s)", throttle_duration_sec=5.0)
             self._publish(ns, out.steer, out.v_des)
             self._publish_plan(ns, out, None)
@@ -479,7 +483,8 @@ class SmppiControllerNode(Node):
             self._publish_plan(ns, ctrl, used, self._loop_counters())
             return
         if kind == "stop":
-            self.get_logger().warning("no fresh odometry: v_des ramping down, steering held", throttle_duration_sec=5.0)
+            self.get_logger().warning("no fresh odometry: v_des ramping down, safe-stop steering",
+                                      throttle_duration_sec=5.0)
         elif self.loop.stats.overruns or self.loop.stats.deadline_misses:
             st = self.loop.stats
             self.get_logger().warning(f"plan not ready within the {self.core.smppi.config.dt:g} s period: sent the "

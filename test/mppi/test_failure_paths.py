@@ -166,3 +166,35 @@ def test_infeasible_iteration_is_counted_by_the_controller():
     finally:
         c.smppi.costs = real
     assert out.fallback == "infeasible" and c.fallbacks["infeasible"] >= 1 and within_bounds(c, out)
+
+
+def test_non_finite_fallback_steers_by_the_safe_stop_law():
+    """A pose gone NaN while vx, vy, r are still measured (issue [F]): the fallback's steering is
+    :class:`SafeStop`'s law — the cut's path curvature held, a yaw rate beyond it countersteered,
+    rate limited — the same numbers as SafeStop itself (one law); the old fallback held the angle.
+    With nothing measurable the angle is held; the next plan ends the stop."""
+    from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig
+
+    c = core()
+    for k in range(3):
+        last = c.step(k * 100_000_000, (8.0, 0.0, 0.4), (20.0, 0.0, 1.57))
+    cfg = c.smppi.config
+    ref = SafeStop(SafeStopConfig(max_steer=cfg.steer_limit))
+    cut = (8.0, 0.0, 0.4)
+    ref.start(*cut, min(max(last.steer, -cfg.steer_limit), cfg.steer_limit))
+    nan_pose = (math.nan, 0.0, 1.57)
+    states = [cut, (8.0, 0.6, 0.9), (8.0, 0.6, 0.9), (8.0, 0.6, 0.9), (math.nan, 0.0, 0.9)]
+    got, want = [], []
+    for j, x in enumerate(states):
+        out = c.step((3 + j) * 100_000_000, x, nan_pose)
+        assert out.fallback == "non_finite_input" and within_bounds(c, out)
+        got.append(out.steer)
+        want.append(ref.steering(*x, cfg.dt))
+    assert got == pytest.approx(want)
+    assert got[0] == pytest.approx(last.steer)                       # at the cut: nothing to correct
+    assert got[3] < got[1] < got[0]                                  # yaw rate above v·κ: countersteer
+    assert 0 < got[0] - got[3] <= 3 * 0.5 * cfg.dt + 1e-9                 # at most the law's 0.5 rad/s
+    assert got[4] == pytest.approx(got[3])                           # vx not measurable: held
+    assert c.safe_stop.active
+    c.step(8 * 100_000_000, (8.0, 0.0, 0.4), (20.0, 0.0, 1.57))
+    assert not c.safe_stop.active                                    # planning again: the stop is over

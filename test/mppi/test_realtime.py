@@ -162,3 +162,44 @@ def test_stale_odometry_stop_ramps_v_des_down_with_the_steering_held():
         loop.close()
     with pytest.raises(ValueError):
         RealtimeLoop(plan_after(0.0), rec, stop_step=0.0)
+
+
+def test_the_stop_steers_by_the_safe_stop_law_when_given_one():
+    """Timer mode, no plan yet (the first plan still running): the "stop" steers by SafeStop's law
+    from the newest measured state (one law with the simulator's failsafe and the core's
+    fallback), not the angle held; a plan sent afterwards ends the stop."""
+    from types import SimpleNamespace
+
+    from dpm_ros.control.safe_stop import SafeStop
+
+    rec, gate = Recorder(), threading.Event()
+
+    def plan(stamp, payload):
+        gate.wait(5.0)
+        acts = np.zeros((10, 2))
+        return PlanOutput(0.0, 5.0, acts)
+
+    stop = SafeStop()
+    loop = RealtimeLoop(plan, rec, stale_ticks=50, stop_step=0.3, safe_stop=stop, dt=0.1)
+    ref = SafeStop()
+    try:
+        loop.on_state(0, SimpleNamespace(vx=8.0, vy=0.0, r=0.4))
+        assert loop.tick() == "plan"
+        assert loop.deadline() is True                # plan blocked, nothing planned before: a stop
+        ref.start(8.0, 0.0, 0.4, 0.0)
+        want = [ref.steering(8.0, 0.0, 0.4, 0.1)]
+        for k in range(1, 4):                         # the yaw rate grows beyond the cut's path
+            loop.on_state(k * 100, SimpleNamespace(vx=8.0, vy=0.5, r=0.9))
+            assert loop.tick() == "overrun"
+            want.append(ref.steering(8.0, 0.5, 0.9, 0.1))
+        stops = [s for s in rec.sent if s[3] == "stop"]
+        assert [s[1] for s in stops] == pytest.approx(want) and stops[-1][1] < -0.1   # countersteered
+        assert stop.active
+        gate.set()
+        loop.wait_idle(2.0)
+        loop.on_state(1000, SimpleNamespace(vx=8.0, vy=0.0, r=0.4))
+        assert loop.tick() == "plan" and loop.wait_idle(2.0)
+        assert rec.sent[-1][3] == "plan" and not stop.active
+    finally:
+        gate.set()
+        loop.close()
