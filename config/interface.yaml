@@ -37,8 +37,9 @@ frames:
   rear_axle: rear_axle    # estimator/rear_axle_force frame
 external:
   speed_command: pedals      # pedals: pi_controller turns v_des into throttle/brake; v_des: your sim has a speed loop
-  use_sim_time: true         # true: your simulator publishes /clock; false: wall time only (realtime)
+  use_sim_time: true         # true: your simulator publishes /clock (up --duration counts its seconds); false: wall time only
   controller_trigger: timer  # timer: the controller's own 10 Hz clock, publishes on time even when a plan overruns;
-                             # odom: answer each odometry message (for simulators speaking the lockstep protocol)
+                             # odom: answer each odometry message (a simulator's synchronous mode, speaking the lockstep
+                             # protocol: msg_docs/driving_your_own_simulator.md)
   reset_service: ""          # std_srvs/Trigger service called between collected episodes ("" = drive on)
   vehicle: ""                # vehicle YAML (chassis + steering blocks) for the DPM and the controller; "" = config/vehicle.yaml
