@@ -87,6 +87,13 @@ WAYS: dict[str, Way] = {
     "dpm-ros bench faults --group files,nodes --only model":
         Way("simple", "as documented (hostile model files through the nodes and evaluate)", expect="cases pass",
             timeout=400.0),
+    "dpm-ros bench realtime-load --json results/bench/realtime_load.json":
+        Way("simple", "4-s windows, no laps, one busy process, a tiny eager controller (compiling the K ladder takes "
+            "minutes here); test/experiments/test_realtime_load.py checks its figures",
+            add=("--seconds", "4", "--settle", "2", "--laps", "0", "--hog-max-seconds", "6", "--hog-procs", "1",
+                 "--set", "smppi_controller.compile=false", "--set", "smppi_controller.samples=32",
+                 "--set", "smppi_controller.samples_min=8", "--set", "smppi_controller.horizon=10"),
+            expect="realtime-load: checks", makes=("results/bench/realtime_load.json",), timeout=600.0),
     "dpm-ros bench startup --json results/bench/startup.json":
         Way("simple", "torch.compile disabled (the real first compile takes minutes here): two node starts, the "
             "second finds the first's cache marker", add=("--next-starts", "1"),
