@@ -53,6 +53,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     from dpm_ros.cli.bench_startup import add_parser as add_startup_parser
 
     add_startup_parser(bsub)
+    from dpm_ros.cli.bench_multihost import add_parser as add_multihost_parser
+
+    add_multihost_parser(bsub)
     from dpm_ros.cli.bench_realtime import add_parser as add_realtime_parser
 
     add_realtime_parser(bsub)

@@ -198,7 +198,9 @@ def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
     t_down = cut["t_down"]
     steer = list(mon.records["steering_cmd"])
     odom = unique_by_stamp(mon.odom)
-    during = [r for r in steer if w0 + 0.05 < r.wall < w1]
+    # from 0.3 s after the cut (a command in flight, or queued in this process's executor, is not one
+    # that crossed the dead link) to the link's return
+    during = [r for r in steer if w0 + 0.3 < r.wall < w1]
     after = [r for r in steer if r.wall >= w1]
     odom_t_up = [o.t_ns for o in odom if o.wall >= w1]
     t_up_ns = odom_t_up[0] if odom_t_up else None

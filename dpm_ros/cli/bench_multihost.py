@@ -1,0 +1,109 @@
+"""``dpm-ros bench multihost``: the closed loop split over two hosts, against one host.
+
+Two network namespaces joined by a veth pair stand in for two machines (root and iproute2
+needed; removed at the end, also on failure).  Simulator + PI run on the vehicle host, estimator +
+controller on the planner host; DDS: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
+``ROS_STATIC_PEERS=<the other host>`` on each side, as a user sets them.
+
+1. lockstep, one host and two hosts: laps, RMSE and step count must be equal (the drive logs too);
+2. realtime, one host and two hosts: state -> command p50/p99 (odometry received -> steering
+   received, on the vehicle host: the link crossed both ways);
+3. realtime on two hosts with the link cut (both veth ends down ``--cut-s`` s at ``--cut-at`` s sim):
+   commands during the cut, the vehicle side's safe stop, the loop resuming.
+
+The controller runs uncompiled at ``--samples`` (a realtime plan must fit in 0.1 s on this CPU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+
+def add_parser(bsub: argparse._SubParsersAction) -> None:
+    s = bsub.add_parser("multihost", help="the graph split over two hosts (network namespaces) vs one host",
+                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--laps", type=int, default=1, help="lockstep laps (default 1)")
+    s.add_argument("--mu", type=float, default=0.5)
+    s.add_argument("--samples", type=int, default=128, help="SMPPI samples K (default 128)")
+    s.add_argument("--horizon", type=int, default=20, help="SMPPI horizon T (default 20)")
+    s.add_argument("--realtime-seconds", type=float, default=30.0, help="[s sim] each realtime drive (default 30)")
+    s.add_argument("--cut-at", type=float, default=10.0, help="[s sim] the link goes down (default 10)")
+    s.add_argument("--cut-s", type=float, default=2.0, help="[s wall] down for this long (default 2)")
+    s.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a free local one)")
+    s.add_argument("--log-dir", type=Path, default=None, help="node logs (default: a temporary folder)")
+    s.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
+    s.set_defaults(func=run_multihost)
+
+
+def run_multihost(args: argparse.Namespace) -> int:
+    from dpm_ros.experiments.multihost import SplitRun, run_one_host, run_two_hosts
+    from dpm_ros.graph.env import pick_domain_id
+    from dpm_ros.graph.netns import HostPair, unavailable_reason
+    from dpm_ros.provenance import command_line
+
+    why = unavailable_reason()
+    if why:
+        print(f"bench multihost: cannot make two hosts here: {why}")
+        return 2
+    domain = args.domain if args.domain is not None else pick_domain_id()
+    logs = Path(args.log_dir or tempfile.mkdtemp(prefix="dpm_ros_multihost_"))
+    ctrl = {"model": "dpm", "risk_aware": True, "samples": args.samples, "horizon": args.horizon, "compile": False}
+    lock = SplitRun(mode="lockstep", mu=args.mu, laps=args.laps, max_time=40.0 * args.laps, controller=ctrl)
+    rt = replace(lock, mode="realtime", laps=100, max_time=args.realtime_seconds)
+    cut = replace(rt, cut_at=args.cut_at, cut_s=args.cut_s)
+    out: dict = {"command": command_line(getattr(args, "argv", [])), "domain": domain,
+                 "settings": {"lockstep": asdict(lock), "realtime": asdict(rt), "cut": asdict(cut)},
+                 "machine": {"processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                             "load_1min_at_start": os.getloadavg()[0]}}
+    t0 = time.monotonic()
+    print(f"bench multihost: lockstep on one host ({args.laps} lap(s), K={args.samples}) ...", flush=True)
+    one, one_csv = run_one_host(lock, domain, logs / "lockstep_one")
+    with HostPair.create() as hosts:
+        out["hosts"] = {"vehicle": asdict(hosts.b), "planner": asdict(hosts.a), "routes_vehicle": hosts.b.routes(),
+                        "routes_planner": hosts.a.routes()}
+        print(f"bench multihost: lockstep on two hosts ({hosts.b.address} vehicle, {hosts.a.address} planner) ...",
+              flush=True)
+        two = run_two_hosts(lock, hosts, domain, logs / "lockstep_two")
+        same_log = Path(one_csv).read_text() == Path(two["csv"]).read_text()
+        out["lockstep"] = {"one_host": one, "two_hosts": two["summary"], "drive_logs_identical": same_log,
+                           "equal": same_log and all(one[k] == two["summary"][k] for k in ("laps", "rmse_m", "steps"))}
+        print(f"  one host: {one['laps']} lap(s), RMSE {one['rmse_m']:.4f} m, {one['steps']} steps; two hosts: "
+              f"{two['summary']['laps']} lap(s), RMSE {two['summary']['rmse_m']:.4f} m, {two['summary']['steps']} steps; "
+              f"equal: {out['lockstep']['equal']}", flush=True)
+        print(f"bench multihost: realtime {args.realtime_seconds:g} s on one host and on two ...", flush=True)
+        rt_one, _ = run_one_host(rt, domain, logs / "realtime_one")
+        rt_two = run_two_hosts(rt, hosts, domain, logs / "realtime_two")["summary"]
+        out["realtime"] = {"one_host": rt_one, "two_hosts": rt_two}
+        for name, r in (("one host", rt_one), ("two hosts", rt_two)):
+            lat = r["latency_ms"]
+            print(f"  {name}: state -> command p50 {lat.get('p50', float('nan')):.1f} ms, p99 "
+                  f"{lat.get('p99', float('nan')):.1f} ms (n {lat['n']}); RMSE {r['rmse_m']:.2f} m, "
+                  f"mean {r['mean_speed']:.1f} m/s", flush=True)
+        print(f"bench multihost: realtime on two hosts, link down {args.cut_s:g} s at {args.cut_at:g} s ...", flush=True)
+        res = run_two_hosts(cut, hosts, domain, logs / "link_cut")
+        out["link_cut"] = {**res["link_cut"], "summary": res["summary"]}
+        print("  " + ", ".join(f"{k} {v}" for k, v in res["link_cut"].items()), flush=True)
+    out["namespaces_left"] = [n for n in _namespaces() if n in (out["hosts"]["vehicle"]["namespace"],
+                                                                out["hosts"]["planner"]["namespace"])]
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    out["machine"]["load_1min_at_end"] = os.getloadavg()[0]
+    out["log_dir"] = str(logs)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+        print(f"bench multihost: wrote {args.json}")
+    ok = out["lockstep"]["equal"] and out["link_cut"].get("fresh_commands_after_up", 0) > 0
+    return 0 if ok else 1
+
+
+def _namespaces() -> list[str]:
+    from dpm_ros.graph.netns import list_namespaces
+
+    return list_namespaces()
