@@ -1,0 +1,115 @@
+"""Issue [I]'s pipeline on tiny data: nested episode subsets, identical data for both models, rows, resume, report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from dpm_ros.data.episodes import Episode
+from dpm_ros.experiments import generalization as g
+from dpm_ros.experiments import generalization_report as rep
+from dpm_ros.experiments.generalization_studies import StudyContext, closed_loop_quality, data_efficiency
+from dpm_ros.models.training_config import load_training_config
+from dpm_ros.vehicle.chassis import load_chassis
+
+ROW_KEYS = {"experiment", "model", "seed", "data_minutes", "train_mu", "eval", "metric", "value"}
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def _fake(name: str, maneuver: str, mu: float, n: int = 750) -> Episode:
+    t = np.arange(n, dtype=np.int64) * 100_000_000
+    return Episode(name, t, np.zeros((n, 3)), np.zeros((n, 2)), meta={"maneuver": maneuver, "mu": mu})
+
+
+def test_subsets_are_nested_stratified_and_seeded():
+    eps = [_fake(f"{i:03d}_{m}_mu{mu}", m, mu) for i, (mu, m) in enumerate(
+        (mu, m) for mu in (0.4, 0.7, 1.0) for m in ("zigzag", "high_speed", "slide", "random"))]
+    order = g.nested_order(eps, seed=0)
+    assert sorted(e.name for e in order) == sorted(e.name for e in eps)          # a permutation
+    assert {e.meta["maneuver"] for e in order[:4]} == {"zigzag", "high_speed", "slide", "random"}
+    five, ten = g.prefix_minutes(order, 5.0), g.prefix_minutes(order, 10.0)
+    assert len(five) == 4 and len(ten) == 8 and ten[:4] == five                   # 75 s episodes, nested
+    assert [e.name for e in g.nested_order(eps, seed=0)] == [e.name for e in order]
+    assert [e.name for e in g.nested_order(eps, seed=1)] != [e.name for e in order]
+    assert [e.meta["mu"] for e in g.filter_episodes(eps, mu_min=0.7)] == [0.7] * 4 + [1.0] * 4
+    specs = g.specs_for("c", five, seed=3)
+    assert [s.kind for s in specs] == ["ffnn", "dpm"] and specs[0].episodes == specs[1].episodes
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """8 in-process episodes of 15 s (μ 0.6 and 1.0, four maneuvers), a 30 s validation drive."""
+    train = g.in_process_drive([0.6, 1.0], minutes=2.0, seed=3)
+    for e in train:
+        e.name = e.name.replace("eval/", "train/")
+    val = g.in_process_drive([1.0], minutes=0.5, seed=4, maneuvers=["zigzag"])
+    cfg = g.with_epochs(load_training_config(None), 2)
+    work = tmp_path_factory.mktemp("work")
+    return train, val, cfg, work
+
+
+def _ctx(tiny, resume=True):
+    train, val, cfg, work = tiny
+    return StudyContext(train, val, cfg, load_chassis(None).model_constants(), work, [0, 1, 2], {"command": "test"},
+                        resume=resume, minutes=[1.0, 2.0], progress=False,
+                        controller_overrides={"compile": False, "samples": 16})
+
+
+@pytest.mark.long
+def test_data_efficiency_rows_same_episodes_and_resume(tiny):
+    ctx = _ctx(tiny)
+    rows = data_efficiency(ctx)
+    assert rows and all(ROW_KEYS <= set(r) for r in rows)
+    assert {r["seed"] for r in rows} == {0, 1, 2} and {r["data_minutes"] for r in rows} == {1.0, 2.0}
+    for metric in ("rmse_vy", "open_loop_3s_vy"):
+        assert {r["model"] for r in rows if r["metric"] == metric and r["eval"] == "validation"} == {"ffnn", "dpm"}
+    assert any(r["metric"] == "latent_fy_rear_nrmse" and r["model"] == "dpm" for r in rows)
+    assert not any(r["metric"].startswith("latent") and r["model"] == "ffnn" for r in rows)
+    logs = {p.stem: json.loads(p.read_text()) for p in (ctx.work / "models").glob("*.json")}
+    for seed in (0, 1, 2):
+        small = logs[f"all_1min_order{seed}_ffnn_seed{seed}"]["episodes"]
+        big = logs[f"all_2min_order{seed}_ffnn_seed{seed}"]["episodes"]
+        assert big[:len(small)] == small and len(big) > len(small)                  # nested
+        assert logs[f"all_1min_order{seed}_dpm_seed{seed}"]["episodes"] == small     # same data for both models
+    stamp = {p.name: p.stat().st_mtime_ns for p in (ctx.work / "models").glob("*.pt")}
+    again = data_efficiency(ctx)                                                    # resume: nothing retrained
+    assert again == rows
+    assert {p.name: p.stat().st_mtime_ns for p in (ctx.work / "models").glob("*.pt")} == stamp
+    doc = rep.merge_rows({"rows": []}, "data-efficiency", rows, {"command": "dpm-ros generalization ..."})
+    out = ctx.work / "report"
+    readme = rep.write_report(out, doc, "settings").read_text()
+    assert "## 1. Data efficiency" in readme and "**Verdict.**" in readme
+    assert (out / "data_efficiency.png").stat().st_size > 1000
+
+
+@pytest.mark.long
+def test_closed_loop_quality_compares_models_on_smppi_samples(tiny):
+    ctx = _ctx(tiny)
+    data_efficiency(ctx)
+    rows = closed_loop_quality(ctx, mus=[0.8], steps=40, samples_per_state=2)
+    vals = {(r["condition"], r["model"], r["seed"]): r["value"] for r in rows if r["metric"] == "sampled_pos_1s"}
+    assert len(vals) == 12 and all(np.isfinite(v) and v >= 0 for v in vals.values())
+    assert len(set(vals.values())) > 1                                              # models differ
+
+
+def test_cli_report_only_rebuilds_readme(tmp_path: Path):
+    from dpm_ros.cli.main import main
+
+    rows = [{"experiment": "data-efficiency", "model": k, "seed": s, "data_minutes": m, "train_mu": "0.4-1",
+             "eval": "validation", "metric": "rmse_vy", "value": v * (1 + s / 10), "condition": f"all_{m}min"}
+            for k, v in (("ffnn", 0.004), ("dpm", 0.007)) for s in (0, 1, 2) for m in (5.0, 70.0)]
+    (tmp_path / "results.json").write_text(json.dumps({"rows": rows, "studies": {"data-efficiency": {"command": "x"}}}))
+    assert main(["generalization", "--study", "data-efficiency", "--out", str(tmp_path), "--report-only"]) == 0
+    text = (tmp_path / "README.md").read_text()
+    assert "the DPM is lower at no size" in text                                    # FF-NN wins here, said so
