@@ -29,3 +29,14 @@ vehicle_simulator:
     wait_for_all_outputs: false  # ... and for one subscriber on every other output
     max_duration: 0.0         # [s sim] stop and exit 0 after this; 0 = unlimited
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml
+    # Odometry as a car's state estimator reports it (msg_docs/sensing.md); ground_truth/* stays exact.
+    # Presets in config/sensing.yaml, each with its figures and their sources (1 sigma, datasheet classes):
+    #   ideal          the exact state at once (default)
+    #   rtk_ins        RTK GNSS-INS: vx/vy 0.014/0.02 m/s, r 5e-4 rad/s (bias 2e-5), yaw 0.1 deg, 2 cm, ~5 ms, 0.1 % lost
+    #   consumer_ins   GNSS+MEMS INS, no RTK: vx/vy 0.05 m/s (+ bias 0.02/0.05), r 1e-3 rad/s (+ bias 1e-3),
+    #                  position bias 1 m, 50-100 ms, 1 % lost
+    #   wheel_imu_ekf  wheel speeds + ESC yaw-rate EKF, no GNSS: vy 0.1 m/s (+ bias 0.1, tau 5 s), r 2e-3 rad/s
+    #                  (+ bias 5e-3), metres of pose drift, 100-150 ms, 2 % lost
+    # or file.yaml[:name] with presets of the same form.  Latency is applied on the step grid (nearest step).
+    sensing: ideal
+    sensing_seed: 0           # noise, bias, jitter and drops; the same seed gives the same messages

@@ -92,8 +92,15 @@ def summarize(log: DriveLog, track: Track, rule: StopRule, seconds_per_step: flo
 
 def run_closed_loop(track: Track, controller: DrivingController, estimator: LatentEstimator | None,
                     laps: int, max_time: float, params=None, gains=None, start_speed: float = 0.0,
-                    progress: bool = False, on_state: Callable[[object], None] | None = None) -> ClosedLoopResult:
-    """``on_state(observation)`` runs before each plan (the oracle's true μ; nothing else reads ground truth)."""
+                    progress: bool = False, on_state: Callable[[object], None] | None = None,
+                    sensing=None) -> ClosedLoopResult:
+    """``on_state(observation)`` runs before each plan (the oracle's true μ; nothing else reads ground truth).
+
+    ``sensing`` (a :class:`~dpm_ros.vehicle.sensing.SensingModel`, as the simulator node's ``sensing``
+    parameter): the estimator, controller and PI see its odometry messages, not the exact state; at a
+    step without a message (dropped, or still in flight) nothing is planned and the simulator holds
+    the last commands, as the lockstep graph does (msg_docs/sensing.md).  The log stays the true state.
+    """
     import time
 
     sim = VehicleSimulator(params, track, control_dt=0.1)
@@ -110,9 +117,25 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
         bar = tqdm(steps, desc=f"drive {track.name}", unit="step", leave=False)
         steps = bar
     dca, vrefs, t_ctrl = [], [], 0.0
+    if sensing is not None:
+        sensing.reset()
+    held = (0.0, 0.0, 0.5, math.nan, math.nan, None)   # steer, throttle, brake (the node's failsafe_hold_brake), ...
     for _ in steps:
         ns = sec_to_ns(obs.t)
-        state, pose = (obs.vx, obs.vy, obs.r), (obs.x, obs.y, as_transmitted(obs.yaw))   # as over odometry
+        seen = obs
+        if sensing is not None:
+            m = sensing.observe(ns, obs)
+            if m is None:                                  # no odometry this step: the car holds its commands
+                steer, thr, brk, d_ca, v_ref, v_des = held
+                log_row(log, ns_to_sec(ns), obs, steer, math.nan if v_des is None else v_des, thr, brk)
+                dca.append(d_ca)
+                vrefs.append(v_ref)
+                obs = sim.step(steer, thr, brk)
+                if rule.update(obs.x, obs.y):
+                    break
+                continue
+            ns, seen = m.stamp_ns, m.apply_to(obs)
+        state, pose = (seen.vx, seen.vy, seen.r), (seen.x, seen.y, as_transmitted(seen.yaw))   # as over odometry
         d_ca = None
         if on_state is not None:
             on_state(obs)
@@ -123,10 +146,11 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
         t_ctrl += time.perf_counter() - t0
         if estimator is not None:
             estimator.record_command(ns, state, (out.steer, out.v_des))
-        thr, brk = pi(ns, out.v_des, obs.vx)
-        log_row(log, ns_to_sec(ns), obs, out.steer, out.v_des, thr, brk)
+        thr, brk = pi(ns, out.v_des, seen.vx)
+        log_row(log, ns_to_sec(sec_to_ns(obs.t)), obs, out.steer, out.v_des, thr, brk)
         dca.append(math.nan if d_ca is None else d_ca)
         vrefs.append(out.v_ref)
+        held = (out.steer, thr, brk, dca[-1], out.v_ref, out.v_des)
         obs = sim.step(out.steer, thr, brk)
         if rule.update(obs.x, obs.y):
             break

@@ -49,7 +49,8 @@ usage: dpm_estimator [--ros-args --params-file config/dpm_estimator.yaml -p name
 DPM latent read-out per odometry message: estimator/front_axle_force, estimator/rear_axle_force
 (WrenchStamped, force.y = Fy [N]), estimator/slip_angles (Vector3Stamped x = α_f, y = α_r [rad]),
 estimator/cornering_stiffness (Vector3Stamped x = Cα,r [N/rad], y = ΔCα [N/rad], z = Cα,th).
-Parameters: model ('dpm' = the shipped model, or a model file), c_alpha_threshold [N/rad].
+Parameters: model ('dpm' = the shipped model, or a model file), c_alpha_threshold [N/rad],
+stiffness_filter_tau [s].
 """
 
 SPECS = (
@@ -62,6 +63,8 @@ SPECS = (
     ParamSpec("c_alpha_threshold", float("nan"), "C_α,th of ΔCα = max(0, C_α,th − Cα,r) (paper eq. 10); NaN = the "
               "model's <model>.calibration.yaml (dpm-ros calibrate), else the model file's value", lo=0.0,
               lo_open=True, hi=1e8, unit="N/rad", allow_nan=True),
+    ParamSpec("stiffness_filter_tau", 0.0, "low-pass time constant on Cα,r before ΔCα (noisy odometry: less noise, "
+              "about this much delay; msg_docs/sensing.md); 0 = off", lo=0.0, hi=60.0, unit="s", dynamic=False),
     stamp_window_spec(),
     interface_spec(),
 )
@@ -89,7 +92,7 @@ class DpmEstimatorNode(Node):
             model, _, where = resolve_model(self.params["model"])
             self._model = model
             th, self.threshold_source = resolve_threshold(self.params["model"], model, self.params["c_alpha_threshold"])
-            self.core = LatentEstimator(model, th)
+            self.core = LatentEstimator(model, th, stiffness_filter_tau=self.params["stiffness_filter_tau"])
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
         self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)

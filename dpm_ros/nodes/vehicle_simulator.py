@@ -78,7 +78,7 @@ Parameters: mode (realtime|lockstep), rate_hz, speed_factor, substep, track, mu,
 start_x/start_y/start_yaw/start_v, vehicle_config, command_timeout, failsafe_decel, failsafe_jerk,
 failsafe_yaw_gain, failsafe_steer_rate, failsafe_hold_brake,
 lockstep_timeout, lockstep_resend, lockstep_inputs, publish_ground_truth, publish_clock,
-max_duration.  See msg_docs/ for the topic contract.
+max_duration, sensing, sensing_seed.  See msg_docs/ for the topic contract (sensing: msg_docs/sensing.md).
 """
 
 SPECS = (
@@ -129,6 +129,10 @@ SPECS = (
               "other output (actuators, ground truth) has a subscriber", kind=BOOL, dynamic=False),
     ParamSpec("max_duration", 0.0, "stop and exit 0 after this much sim time; 0 = unlimited", lo=0.0,
               unit="s (sim)"),
+    ParamSpec("sensing", "ideal", "odometry sensing preset (config/sensing.yaml: ideal, rtk_ins, consumer_ins, "
+              "wheel_imu_ekf) or file.yaml[:name]: noise, bias, latency, drops (msg_docs/sensing.md)", dynamic=False),
+    ParamSpec("sensing_seed", 0, "seed of the sensing model's noise, jitter and drops", kind=INT, lo=0,
+              hi=2 ** 31 - 1, dynamic=False),
     interface_spec(),
 )
 
@@ -183,6 +187,15 @@ class VehicleSimulatorNode(Node):
             raise NodeConfigError(f"simulator: {err}") from None
         self.track = track
         self._offset_ns = 0
+        from dpm_ros.vehicle.sensing import SensingConfigError, SensingModel, load_sensing
+
+        try:   # odometry as a state estimator reports it; ground truth stays exact (msg_docs/sensing.md)
+            self.sensing = SensingModel(load_sensing(p["sensing"]), seed=p["sensing_seed"], dt=1.0 / self.rate_hz)
+        except SensingConfigError as err:
+            raise NodeConfigError(str(err)) from None
+        self._odom_msg: Odometry | None = None      # the odometry message published last (resent while waiting)
+        self._awaited_ns: int | None = None         # lockstep: the stamp this step's commands must answer
+        self._sensed_ns: int | None = None          # the sim time the sensing model last measured
 
         # publishers / subscriptions / service
         self.pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, CLOCK_QOS) if p["publish_clock"] else None
@@ -379,7 +392,14 @@ class VehicleSimulatorNode(Node):
         obs = self.sim.observation
         if self.pub_clock is not None:
             self.pub_clock.publish(clock_msg(ns))
-        self.pub_odom.publish(self._odometry(obs, ns))
+        if ns != self._sensed_ns:  # (t_0 published again once subscribers matched: the same message, no new draw)
+            self._sensed_ns = ns
+            m = self.sensing.observe(ns, obs)
+            self._awaited_ns = None if m is None else m.stamp_ns
+            if m is not None:      # ideal: the exact state at once; else the newest measurement due now, if any
+                self._odom_msg = self._odometry(m.apply_to(obs), m.stamp_ns)
+        if self._awaited_ns is not None and self._odom_msg is not None:
+            self.pub_odom.publish(self._odom_msg)
         self.pub_act.publish(actuators_msg(obs, ns, self.io.frame("base_link")))
         if self.pub_gt:
             for topic, msg in ground_truth_msgs(obs, ns, self.track.name).items():
@@ -414,8 +434,11 @@ class VehicleSimulatorNode(Node):
         self._step()
 
     def _lockstep_ready(self) -> bool:
-        now = self.now_ns
-        return all(self.cmd_stamp[i] >= now for i in self.lockstep_inputs)
+        """Commands answer the odometry published at this step (its stamp: the state's time, older than
+        now under sensing latency); a step that published none (dropped, still in flight) goes on at once."""
+        if self._awaited_ns is None:
+            return self._started
+        return all(self.cmd_stamp[i] >= self._awaited_ns for i in self.lockstep_inputs)
 
     def _lockstep_try(self) -> None:
         if self.mode == "lockstep" and self._started and self._lockstep_ready():
@@ -456,7 +479,7 @@ class VehicleSimulatorNode(Node):
             self._step()
             return
         elif self._stepped and wall - self._wait_since > self.lockstep_timeout:
-            late = [i for i in self.lockstep_inputs if self.cmd_stamp[i] < self.now_ns]
+            late = [i for i in self.lockstep_inputs if self.cmd_stamp[i] < (self._awaited_ns or 0)]
             self.get_logger().warning(
                 f"lockstep: no {', '.join(late)} command for t={self.now_ns * 1e-9:.3f} s after "
                 f"{self.lockstep_timeout:g} s (wall); stepping with the held command",
@@ -466,8 +489,9 @@ class VehicleSimulatorNode(Node):
         elif not self._stepped and wall - self._wait_since > 5.0:
             self.get_logger().warning("lockstep: waiting for the first commands",
                                       throttle_duration_sec=5.0)
-        if wall - self._last_send >= self.lockstep_resend:
-            self.pub_odom.publish(self._odometry(self.sim.observation, self.now_ns))
+        if wall - self._last_send >= self.lockstep_resend and self._awaited_ns is not None \
+                and self._odom_msg is not None:
+            self.pub_odom.publish(self._odom_msg)
             self._last_send = wall
 
     # ---- reset --------------------------------------------------------------------------------
@@ -486,6 +510,8 @@ class VehicleSimulatorNode(Node):
         self.track = track
         self.failsafe.reset()
         self._offset_ns = next_ns - sec_to_ns(self.sim.time)
+        self.sensing.reset()                        # a new drive: the same sensing stream, nothing in flight
+        self._sensed_ns = None
         self._publish()
         self._wait_since = time.monotonic()
         response.success = True
