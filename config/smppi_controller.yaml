@@ -16,7 +16,7 @@ smppi_controller:
     track: circle                 # track of the cost map (config/tracks name or YAML path)
     samples: 1024                 # K: sampled sequences per iteration
     samples_min: 256              # trigger timer only: deadline keeping halves K (1024, 512, 256) when a plan would overrun, back when the CPU frees; >= samples: off
-    cycle_budget: 0.0             # [s] trigger timer: a plan longer than this steps K down; 0 = the loop's deadline (0.8 × dt = 0.08 s)
+    cycle_budget: 0.0             # [s] trigger timer: a plan longer than 0.8 of this steps K down; 0 = the loop's deadline (0.8 × dt = 0.08 s)
     horizon: 30                   # T: steps of dt
     temperature: 10.0             # λ of the path-integral weights
     noise_steer_rate: 0.35        # std of the sampled steering rate [rad/s]

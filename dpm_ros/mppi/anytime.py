@@ -9,8 +9,8 @@ The law (:class:`AnytimePolicy`), per finished plan with its measured cycle ``c`
 * the plan time is modelled as proportional to K (``c · k' / k`` at another rung k'): pessimistic
   for a step up (a fixed per-step cost does not grow with K), optimistic for a step down, which
   simply repeats on the next plan when it was not enough;
-* **down at once** when ``c > budget``: to the largest rung whose estimate fits ``headroom ·
-  budget``, at least one rung;
+* **down at once** when ``c > headroom · budget`` (the next plan would likely overrun: load rises
+  before it misses): to the largest rung whose estimate fits ``headroom · budget``, at least one rung;
 * **up one rung** after ``recover_plans`` plans in a row whose estimate at the next rung up fits
   ``up_share · budget`` (``up_share`` < ``headroom``: the hysteresis, so K does not flap at a
   boundary).
@@ -28,7 +28,7 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field
 
-#: a plan that fits this share of the budget after a step down is the target (room for jitter)
+#: a plan above this share of the budget steps K down, to a rung whose estimate fits it (room for jitter)
 HEADROOM = 0.8
 #: a step up needs the next rung's estimate within this share of the budget (hysteresis: < HEADROOM)
 UP_SHARE = 0.6
@@ -99,6 +99,7 @@ class AnytimePolicy:
         per_sample = cycle_s / max(k, 1)
         if cycle_s > self.budget_s:
             self.over_budget += 1
+        if cycle_s > self.headroom * self.budget_s:
             self._fits = 0
             target = self.rung + 1
             while target < len(self.ladder) - 1 and per_sample * self.ladder[target] > self.headroom * self.budget_s:

@@ -37,7 +37,7 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "samples": (1024, "K: sampled sequences per iteration", ""),
     "samples_min": (256, "realtime (trigger timer): fewest samples the deadline keeping may plan with "
                     "(K halves from samples down to it when a plan would overrun; >= samples: off)", ""),
-    "cycle_budget": (0.0, "realtime: the time a plan may take before K steps down; 0 = the loop's deadline "
+    "cycle_budget": (0.0, "realtime: the plans' time budget (K steps down above 0.8 of it); 0 = the loop's deadline "
                      "(0.8 of the period)", "s"),
     "horizon": (_S.horizon, "T: steps of dt", ""),
     "temperature": (_S.temperature, "λ of the path-integral weights", ""),

@@ -82,7 +82,15 @@ def test_k_falls_under_a_slow_clock_and_never_below_samples_min():
 def test_k_steps_down_one_rung_when_just_over():
     p = AnytimePolicy(1024, 128, budget_s=0.08)
     assert p.update(0.085) == 512                      # 42 ms fits 0.8 × 80 ms: one rung
-    assert p.update(0.05) == 512                       # within budget: stays (hysteresis)
+    assert p.update(0.05) == 512                       # within 0.8 of the budget: stays (hysteresis)
+    assert p.over_budget == 1
+
+
+def test_k_steps_down_before_a_miss_when_near_the_budget():
+    p = AnytimePolicy(1024, 128, budget_s=0.08)
+    assert p.update(0.060) == 1024                     # 75 % of the budget: fine
+    assert p.update(0.070) == 512                      # 87 %: the next plan would likely overrun
+    assert p.over_budget == 0 and p.steps_down == 1
 
 
 def test_k_returns_under_a_fast_clock_with_hysteresis():
