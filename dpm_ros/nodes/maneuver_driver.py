@@ -8,8 +8,7 @@ It reads odometry only — never ground truth or friction; ``track`` gives the t
 centre line.  Stamps follow :mod:`dpm_ros.stamps`: repeated stamps (the lockstep simulator's
 resends) are answered again with the cached values without advancing the driver, late ones are
 ignored, one more than ``stamp_window`` ahead of the clock is refused; time going back (a restarted
-simulator, a bag loop) starts the maneuver again (same seed) at that stamp.  A simulator reset with
-time going on (pose jump) is driven through like any other state.
+simulator, our simulator's ``~/reset``, a bag loop) starts the maneuver again (same seed) at that stamp.
 """
 
 from __future__ import annotations

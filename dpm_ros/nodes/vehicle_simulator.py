@@ -64,7 +64,11 @@ from dpm_ros.nodes.topics import (
     TOPIC_GT_STATUS,
     TOPIC_GT_WHEELS,
 )
-from dpm_ros.stamps import Verdict
+from dpm_ros.stamps import DEFAULT_WINDOW_NS, Verdict
+
+#: a ~/reset is refused within this much sim time of the episode's start: the nodes' default
+#: stamp_window (dpm_ros.stamps), below which time going back to 0 is a late message, not a new timeline
+RESET_MIN_EPISODE_NS = DEFAULT_WINDOW_NS
 
 NODE_NAME = "vehicle_simulator"
 LOCKSTEP_INPUTS = ("steering", "pedals")
@@ -73,7 +77,7 @@ USAGE = """\
 usage: vehicle_simulator [--ros-args --params-file config/vehicle_simulator.yaml -p name:=value ...]
 
 Simulates the vehicle and publishes /clock, vehicle/odom, vehicle/actuators and ground_truth/*;
-subscribes vehicle/steering_cmd and vehicle/pedal_cmd; service ~/reset (std_srvs/Trigger).
+subscribes vehicle/steering_cmd and vehicle/pedal_cmd; service ~/reset (std_srvs/Trigger: a new episode at t = 0).
 Parameters: mode (realtime|lockstep), rate_hz, speed_factor, substep, track, mu, corner_mu,
 start_x/start_y/start_yaw/start_v, vehicle_config, command_timeout, failsafe_decel, failsafe_jerk,
 failsafe_yaw_gain, failsafe_steer_rate, failsafe_hold_brake,
@@ -312,7 +316,7 @@ class VehicleSimulatorNode(Node):
     # ---- time ---------------------------------------------------------------------------------
     @property
     def now_ns(self) -> int:
-        """Published sim time of the current state (monotonic across resets)."""
+        """Published sim time of the current state (back to 0 at a ``~/reset``: a new episode)."""
         return self._offset_ns + sec_to_ns(self.sim.time)
 
     # ---- commands -----------------------------------------------------------------------------
@@ -496,10 +500,24 @@ class VehicleSimulatorNode(Node):
 
     # ---- reset --------------------------------------------------------------------------------
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """A new episode: the car at the start pose and sim time back at 0 (msg_docs/reset_service.md).
+
+        Time going back is the stamp protocol's signal for "new timeline" (dpm_ros.stamps): every
+        node restarts its histories (PI integrator, estimator and controller histories, SMPPI warm
+        start, the drivers' profiles) — what a user resetting the episode expects.  It is only
+        recognisable when the episode ran longer than the nodes' ``stamp_window``: a reset sooner is
+        refused (nothing changes), except at t = 0 itself (a re-sent request: the start again)."""
+        ran = self.now_ns
+        if 0 < ran <= RESET_MIN_EPISODE_NS:
+            response.success = False
+            response.message = (f"reset refused: the episode is {ran * 1e-9:.3f} s old, not more than the nodes' "
+                                f"stamp_window ({RESET_MIN_EPISODE_NS * 1e-9:g} s): its restart at t = 0 would look "
+                                "like a late message, not a new timeline; reset again later")
+            self.get_logger().warning(response.message)
+            return response
         try:
             track = self._load_track()
             pose = self._start_pose(track)
-            next_ns = self.now_ns + self.dt_ns
             self.sim.set_track(track)
             self.sim.reset(pose=pose, vx=self.params["start_v"])
         except (NodeConfigError, ValueError) as err:
@@ -509,14 +527,24 @@ class VehicleSimulatorNode(Node):
             return response
         self.track = track
         self.failsafe.reset()
-        self._offset_ns = next_ns - sec_to_ns(self.sim.time)
+        self._offset_ns = 0                         # the episode restarts at t = 0 (now_ns = the physics' time)
         self.sensing.reset()                        # a new drive: the same sensing stream, nothing in flight
         self._sensed_ns = None
+        # the old timeline's commands are gone: gates, held commands and their timers as at start-up
+        for which in ("steering", "pedals"):
+            self.cmd_inputs[which].gate.reset()
+            self.cmd_stamp[which] = -1
+            self.cmd_rx[which] = 0
+            self.have_cmd[which] = False
+            self.stale[which] = False
+        self.steer, self.throttle, self.brake = 0.0, 0.0, self.params["failsafe_hold_brake"]
+        self._stepped = False                       # lockstep: wait for the first commands (no timeout)
         self._publish()
         self._wait_since = time.monotonic()
         response.success = True
         response.message = (f"reset on {track.name} at pose ({pose[0]:.3f}, {pose[1]:.3f}, {pose[2]:.3f}); "
-                            f"sim time continues at {self.now_ns * 1e-9:.3f} s")
+                            f"the episode restarts at t = 0 (was {ran * 1e-9:.3f} s): the nodes restart their "
+                            "histories")
         self.get_logger().info(response.message)
         return response
 

@@ -200,13 +200,17 @@ def test_nodes_exit_0_on_signal(tmp_path, sig):
 
 
 def check_reset_service(mon: GraphMonitor) -> None:
-    """~/reset puts the car back at the track start while the published time keeps running."""
+    """~/reset puts the car back at the track start and the episode's time back at 0 (a new timeline
+    for every node, msg_docs/reset_service.md)."""
     from std_srvs.srv import Trigger
 
     client = mon.create_client(Trigger, "/vehicle_simulator/reset")
     assert mon.spin_until(client.service_is_ready, timeout=START_TIMEOUT)
-    assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].x > 0.5, timeout=RUN_TIMEOUT)
+    # longer than the nodes' stamp_window (1 s): a sooner reset is refused (it would look like a late message)
+    assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].x > 0.5 and mon.odom[-1].t_ns > 1.5e9,
+                          timeout=RUN_TIMEOUT)
     before = mon.odom[-1].t_ns
+    n_before = len(mon.odom)
     # re-sent like collect_external's reset: Fast DDS may match the request channel before the
     # reply channel, and then the first answer is lost ("failed to send response"); reset is idempotent
     for _ in range(3):
@@ -216,7 +220,7 @@ def check_reset_service(mon: GraphMonitor) -> None:
         client.remove_pending_request(future)
     assert future.done(), "reset service did not answer in 3 tries"
     assert future.result().success, future.result().message
-    assert mon.spin_until(lambda: mon.odom[-1].t_ns > before and mon.odom[-1].x < 0.5, timeout=10.0)
-    stamps = [r.t_ns for r in unique_by_stamp(mon.odom)]
-    assert stamps == sorted(stamps)
+    assert mon.spin_until(lambda: mon.odom[-1].t_ns < before and mon.odom[-1].x < 0.5, timeout=10.0)
+    new = [r.t_ns for r in unique_by_stamp(mon.odom[n_before:]) if r.t_ns < before]
+    assert new[0] < 10**9 and new == sorted(new), new[:10]      # the new episode from (about) t = 0, in order
     mon.destroy_client(client)

@@ -139,3 +139,47 @@ def test_burst_costs_one_period_and_a_backward_jump_restarts_the_loop(tmp_path):
     for node in (ctrl, pi):
         assert "time went back" in node.log(), node.log()
         assert "Traceback" not in node.log(), node.log()
+
+
+@pytest.mark.long
+def test_simulator_reset_restarts_the_episode_in_lockstep(tmp_path):
+    """``~/reset`` of a running lockstep loop (simulator, PI, SMPPI controller): the simulator's time
+    goes back to 0, every node restarts its histories ("time went back": PI integrator, controller
+    history and warm start) and the loop keeps driving the new episode, stepping every period on
+    the commands that answer it (no lockstep timeout, no held command).  Before, time ran on: no
+    node could tell, and their histories spanned two episodes."""
+    from std_srvs.srv import Trigger
+
+    ctrl_params = {"compile": False, "samples": 256, "track": "flat_ground", "publish_track": False}
+    with GraphMonitor(topics=("odom", "steering_cmd", "pedal_cmd")) as mon, \
+            NodeGraph(log_dir=tmp_path / "logs") as graph:
+        ctrl = graph.start("smppi_controller", params_files=[config("smppi_controller.yaml")], params=ctrl_params)
+        pi = graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
+        assert mon.wait_for_publishers(("steering_cmd", "pedal_cmd"), timeout=START_TIMEOUT), graph.logs()
+        sim = graph.start("vehicle_simulator", params_files=[config("vehicle_simulator.yaml")],
+                          params={"mode": "lockstep", "track": "flat_ground", "start_v": 0.0,
+                                  "wait_for_subscribers": 3, "lockstep_timeout": 30.0})
+        assert mon.spin_until(lambda: bool(mon.odom) and mon.odom[-1].t_ns >= 3 * 10**9, timeout=RUN_TIMEOUT), \
+            graph.logs()
+        client = mon.create_client(Trigger, "/vehicle_simulator/reset")
+        assert mon.spin_until(client.service_is_ready, timeout=START_TIMEOUT)
+        n_before = len(mon.odom)
+        future = client.call_async(Trigger.Request())
+        assert mon.spin_until(future.done, timeout=30.0), sim.log()
+        assert future.result().success, future.result().message
+        assert "restarts at t = 0" in future.result().message
+        after = lambda: [r for r in mon.odom[n_before:] if r.t_ns < 2 * 10**9]   # noqa: E731 - the new timeline
+        assert mon.spin_until(lambda: any(r.t_ns >= 15 * 10**8 for r in after()), timeout=RUN_TIMEOUT), graph.logs()
+        new = unique_by_stamp(after())
+        rcs = graph.stop_all()
+        assert all(rc == 0 for rc in rcs.values()), (rcs, graph.logs())
+    stamps = [r.t_ns for r in new]
+    assert stamps[:16] == list(range(0, 16 * DT_NS, DT_NS)), stamps[:20]   # every period of the new episode
+    assert abs(new[0].x) < 0.1 and abs(new[0].vx) < 0.1                    # from the start pose, standing
+    assert new[15].vx > new[0].vx + 0.5, [r.vx for r in new[:16]]          # and driving again
+    assert "stepping with the held command" not in sim.log(), sim.log()
+    steer_new = {r.t_ns for r in mon.steering_cmd[-200:]} & set(stamps[:16])
+    assert len(steer_new) == 16, "the controller did not answer every state of the new episode"
+    for node in (ctrl, pi):
+        assert "time went back" in node.log(), node.log()
+        assert "Traceback" not in node.log(), node.log()
