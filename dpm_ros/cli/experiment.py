@@ -28,7 +28,9 @@ def _ctrls(t: str) -> list[str]:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="the paper's control experiments (circular track, race track)",
                        description=__doc__)
-    p.add_argument("name", choices=("circular", "racetrack"))
+    p.add_argument("name", choices=("circular", "racetrack", "sensing"),
+                   help="sensing: the estimator and DPM-R under realistic odometry (issue [L], results/sensing; "
+                   "in-process only)")
     p.add_argument("--controllers", type=_ctrls, default=None, help="default: ffnn,dpm,dpmr (racetrack: dpm,dpmr); 'oracle' "
                    "(the upper bound: the DPM with the simulator's tires at the true μ) needs --in-process")
     p.add_argument("--mu", type=_floats, default=None, help="circle friction levels (default 0.65,0.6,0.55,0.5,0.45,0.4)")
@@ -45,7 +47,40 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (each deterministic, 1 torch thread)")
     p.add_argument("--report-only", action="store_true",
                    help="rebuild README and plots from an existing results.json and run logs (no driving)")
+    g = p.add_argument_group("sensing")
+    g.add_argument("--presets", default="ideal,rtk_ins,consumer_ins,wheel_imu_ekf",
+                   help="sensing presets (config/sensing.yaml) for 'sensing'")
+    g.add_argument("--race-laps", type=int, default=1, help="sensing: race-track laps per run (0 = none)")
+    g.add_argument("--race-presets", default=None, help="sensing: presets driven on the race track (default: all)")
+    g.add_argument("--remedy-tau", type=float, default=1.0,
+                   help="sensing: the remedy's Cα,r low-pass τ [s] (dpm_estimator stiffness_filter_tau)")
+    g.add_argument("--seed", type=int, default=0, help="sensing: seed of the sensing model")
+    g.add_argument("--remedy-presets", default="consumer_ins,wheel_imu_ekf",
+                   help="sensing: presets also driven with the remedy ('' = none)")
     p.set_defaults(func=run)
+
+
+def run_sensing(args: argparse.Namespace) -> int:
+    """``experiment sensing``: both parts in-process (:mod:`dpm_ros.experiments.sensing_experiment`)."""
+    from dpm_ros.experiments.sensing_experiment import MU_CIRCLE, run_experiment
+    from dpm_ros.provenance import command_line, git_commit
+    from dpm_ros.vehicle.sensing import load_sensing
+
+    if not args.in_process:
+        raise ValueError("experiment sensing runs in-process (--in-process): deterministic, the lockstep graph's floats")
+    if args.laps < 1 or args.race_laps < 0 or not (args.remedy_tau > 0):
+        raise ValueError("need --laps >= 1, --race-laps >= 0 and --remedy-tau > 0")
+    presets = [v.strip() for v in args.presets.split(",") if v.strip()]
+    race = None if args.race_presets is None else [v.strip() for v in args.race_presets.split(",") if v.strip()]
+    for name in presets + (race or []):
+        load_sensing(name)                                     # a typo fails now, not after an hour
+    res = run_experiment(args.out or Path("results") / "sensing", presets=presets, mus=args.mu or MU_CIRCLE,
+                         circle_laps=args.laps, race_laps=args.race_laps, race_presets=race,
+                         remedy_tau=args.remedy_tau, jobs=args.jobs, seed=args.seed,
+                         remedy_presets=[v.strip() for v in args.remedy_presets.split(",") if v.strip()],
+                         provenance={"command": command_line(args.argv), "git": git_commit()})
+    print(f"wrote {(args.out or Path('results') / 'sensing') / 'README.md'} ({len(res['closed_loop'])} closed-loop runs)")
+    return 0
 
 
 def split_overrides(items: list[str], in_process: bool) -> tuple[dict, dict]:
@@ -98,6 +133,8 @@ def _drive_and_save(r, in_process: bool, overrides: dict, out: Path, progress: b
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.name == "sensing":
+        return run_sensing(args)
     from tqdm import tqdm
 
     from dpm_ros.experiments import control_report as rep
