@@ -81,3 +81,21 @@ def test_deadline_misses_are_unanswered_odometry_periods():
     assert deadline_misses(lock, slow) == 0
     stepped = [(k, w) for k, w in lock if k != 4] + [(4, 0.4)]    # the sim stepped on without the answer to 4
     assert deadline_misses(stepped, [c for c in slow if c[0] != 4] + [(4, 0.85)]) == 1
+
+
+def test_duration_on_the_simulators_clock_counts_odometry_stamps_not_wall_time():
+    """up --external with use_sim_time: --duration ends after that many seconds of odometry stamps
+    from the first one after 'controller ready', however slowly (lockstep) they come."""
+    from types import SimpleNamespace
+
+    from dpm_ros.cli.up import SimClockEnd
+
+    probe = SimpleNamespace(records={"odom": [SimpleNamespace(t_ns=5 * 10**9)]})   # before ready
+    end = SimClockEnd(probe, 2.0)
+    end.restart()
+    assert not end() and end.first is None
+    for k in range(20):                                   # 1.9 s of stamps, first at 7.0 s
+        probe.records["odom"].append(SimpleNamespace(t_ns=7 * 10**9 + k * 10**8))
+        assert not end()
+    probe.records["odom"] += [SimpleNamespace(t_ns=8_900_000_000), SimpleNamespace(t_ns=9 * 10**9)]  # resend, next
+    assert end() and probe.records["odom"] == []
