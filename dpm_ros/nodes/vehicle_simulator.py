@@ -237,7 +237,10 @@ class VehicleSimulatorNode(Node):
         self._wait_since = time.monotonic()
         self._last_send = time.monotonic()
         self._timer = None
-        self._publish()
+        if self.mode == "realtime" or not self.wait_for_subscribers:
+            # gated lockstep: t_0 goes out once every reader is matched (the gate publishes it), not before:
+            # published before a recorder matched, it (and its resends) could never be in the bag
+            self._publish()
         if self.mode == "realtime":
             self._make_realtime_timer()
             self.get_logger().info(
