@@ -26,8 +26,10 @@ accounting -- received, written, subscription time, sequence runs and gaps, the 
 time and the largest delay from reception to write -- goes into ``metadata.yaml``'s
 ``custom_data`` under ``dpm_ros.recorder`` (JSON), for ``dpm-ros bench soak|recorder``.
 
-SIGINT/SIGTERM: the queues are drained once more, the MCAP file and ``metadata.yaml`` are
-finalized, and "received vs written" is logged per topic.  SIGKILL: every completed chunk is on
+SIGINT/SIGTERM: the queues are drained once more -- and again until nothing new arrived for 0.1 s
+(at most 0.5 s: the messages other nodes published just before the same signal are in flight) --,
+the MCAP file and ``metadata.yaml`` are finalized, and "received vs written" is logged per topic.
+SIGKILL: every completed chunk is on
 disk (chunks are written unbuffered as they fill, and every ``flush_period`` seconds);
 ``dpm-ros bag repair DIR`` restores the summary and ``metadata.yaml``.
 """
@@ -50,8 +52,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from dpm_ros.bag import BagError, BagWriter
 from dpm_ros.bag import qos as bag_qos
-from dpm_ros.bag.sequence import SequenceTracker
 from dpm_ros.bag.schema import full_type_name, message_definition
+from dpm_ros.bag.sequence import SequenceTracker
 from dpm_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from dpm_ros.nodes.errors import NodeConfigError
 from dpm_ros.nodes.lifecycle import run_node
@@ -60,6 +62,8 @@ from dpm_ros.nodes.params import STR_ARRAY, NodeParams, ParamSpec
 
 NODE_NAME = "bag_recorder"
 ERROR_LOG_EVERY = 1000  # a failing write is logged the first time and then every this many
+STOP_DRAIN_S = 0.5     # [s] at the stop, keep taking messages in flight until this long, or ...
+STOP_QUIET_S = 0.1     # ... until nothing arrived for this long (the others stop at the same signal)
 STATS_KEY = "dpm_ros.recorder"  # custom_data key of the recorder's accounting (JSON), see the docstring
 
 USAGE = """\
@@ -324,12 +328,26 @@ class BagRecorder(Node):
                     return
                 self._record(topic, taken[0], taken[1])
 
-    def _drain_all(self) -> None:
+    def _drain_all(self) -> int:
+        """Drain every subscription; returns how many messages that took."""
+        before = sum(self.received.values())
         for topic, sub in list(self._subs.items()):
             try:
                 self._drain(topic, sub)
             except Exception:  # noqa: BLE001 - shutting down: the context may be gone already
                 continue
+        return sum(self.received.values()) - before
+
+    def _drain_in_flight(self) -> None:
+        """At the stop: drain, then keep draining what is still in flight (messages the other nodes
+        published just before the same SIGINT) until ``STOP_QUIET_S`` pass with nothing new, at most
+        ``STOP_DRAIN_S``."""
+        self._drain_all()
+        t0 = quiet_since = time.monotonic()
+        while (now := time.monotonic()) - t0 < STOP_DRAIN_S and now - quiet_since < STOP_QUIET_S:
+            time.sleep(0.01)
+            if self._drain_all():
+                quiet_since = time.monotonic()
 
     def _flush(self) -> None:
         if self._closed:
@@ -347,7 +365,7 @@ class BagRecorder(Node):
         self._closed = True
         for t in self._timers:
             t.cancel()
-        self._drain_all()
+        self._drain_in_flight()
         self.stopped_ns = time.time_ns()
         log = self.get_logger()
         self.writer.custom_data[STATS_KEY] = json.dumps(self.stats())

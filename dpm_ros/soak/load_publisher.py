@@ -1,9 +1,10 @@
 """The recorder benchmark's load: topics of odometry- and MarkerArray-sized messages at fixed rates,
 from one process (``python -m dpm_ros.soak.load_publisher --spec SPEC.json``).
 
-Publishes on a schedule (every topic's k-th message is due at ``start + k / rate``; a late loop
-catches up, so the count is exact and the average rate held while the process keeps up), at the
-contract's state QoS (reliable, keep last 100, volatile).  Starts once every topic has ``--readers``
+Publishes on a schedule (every topic's k-th slot is due at ``start + k / rate``; a late loop
+catches up on the slots of the last ``MAX_CATCHUP_S`` and skips older ones, as a sensor driver
+does: no artificial burst of hundreds of messages after the process was descheduled, and the
+skipped slots are counted), at the contract's state QoS (reliable, keep last 100, volatile).  Starts once every topic has ``--readers``
 matched subscriptions, waits up to 10 s for every reader to acknowledge at the end, then writes
 what it published per topic to ``--out`` (JSON) and exits 0.
 """
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 MARKER_STRIPS = 20
+MAX_CATCHUP_S = 0.05      # [s] slots later than this are skipped, not published in a burst
 
 
 def odometry():
@@ -78,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     time.sleep(0.5)
     periods = [1.0 / float(s["rate_hz"]) for s in spec]
     counts = [0] * len(spec)
+    slots = [0] * len(spec)          # next slot index per topic (published + skipped)
+    skipped = [0] * len(spec)
     start = time.monotonic()
     end = start + a.seconds
     started_wall = time.time_ns()
@@ -89,24 +93,28 @@ def main(argv: list[str] | None = None) -> int:
         nxt = end
         for i, (pub, msg, period) in enumerate(zip(pubs, msgs, periods)):
             # due messages of this topic (scheduled before `end`); catch up when the loop was late
-            while (due := start + counts[i] * period) <= now and due < end:
+            while (due := start + slots[i] * period) <= now and due < end:
+                slots[i] += 1
+                if now - due > MAX_CATCHUP_S:
+                    skipped[i] += 1
+                    continue
                 late_max = max(late_max, now - due)
                 ns = time.time_ns()
                 if hasattr(msg, "header"):
                     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
                 pub.publish(msg)
                 counts[i] += 1
-            nxt = min(nxt, start + counts[i] * period)
+            nxt = min(nxt, start + slots[i] * period)
         time.sleep(max(0.0, min(nxt, end) - time.monotonic()))
     stopped_wall = time.time_ns()
     acked = all(p.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)) for p in pubs)
     out = {"started_ns": started_wall, "stopped_ns": stopped_wall, "seconds": a.seconds, "all_acked": acked,
            "max_late_s": round(late_max, 4), "topics": {}}
-    for s, pub, msg, n in zip(spec, pubs, msgs, counts):
+    for s, pub, msg, n, k in zip(spec, pubs, msgs, counts, skipped):
         from rclpy.serialization import serialize_message
 
-        out["topics"][s["topic"]] = {"kind": s["kind"], "rate_hz": s["rate_hz"], "published": n,
-                                     "target": int(math.ceil(a.seconds * float(s["rate_hz"]) - 1e-9)),
+        out["topics"][s["topic"]] = {"kind": s["kind"], "rate_hz": s["rate_hz"], "published": n, "skipped_slots": k,
+                                     "target": math.ceil(a.seconds * float(s["rate_hz"]) - 1e-9),
                                      "bytes": len(serialize_message(msg))}
     a.out.write_text(json.dumps(out, indent=1))
     node.destroy_node()

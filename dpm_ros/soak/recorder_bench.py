@@ -123,15 +123,21 @@ def run_once(mult: float, seconds: float, cfg: BenchConfig, folder: Path, env: d
         r = stats.get("topics", {}).get(t, {})
         g = in_bag.get(t)
         topics[t] = {"kind": s["kind"], "rate_hz": s["rate_hz"], "bytes": p["bytes"], "target": p["target"],
-                     "published": p["published"], "received": r.get("received", 0), "written": r.get("written", 0),
+                     "published": p["published"], "skipped_slots": p.get("skipped_slots", 0), "received": r.get("received", 0), "written": r.get("written", 0),
                      "in_bag": g["count"] if g else 0, "sequence_gaps": g["tracker"].missing if g else None,
                      "max_write_ms": r.get("max_write_ms"), "max_delay_ms": r.get("max_delay_ms")}
     lost = sum(t["published"] - t["in_bag"] for t in topics.values())
+    # where: a sequence gap is a message DDS never handed to the recorder (received == written says
+    # the node itself dropped nothing); received > written: the node failed to write; the rest: the tail
+    gaps = sum(t["sequence_gaps"] or 0 for t in topics.values())
+    unwritten = sum(t["received"] - t["written"] for t in topics.values())
     max_delay = max((t["max_delay_ms"] or 0.0) for t in topics.values())
     kept = all(t["published"] >= RATE_KEPT * t["target"] for t in topics.values())
     total = sum(t["published"] for t in topics.values())
     return {"multiplier": mult, "seconds": seconds, "recorder_exit": rc, "topics": topics,
             "published": total, "in_bag": sum(t["in_bag"] for t in topics.values()), "lost": lost,
+            "lost_where": {"before_the_recorder": gaps, "in_the_recorder": unwritten, "tail": lost - gaps - unwritten},
+            "skipped_slots": sum(t["skipped_slots"] for t in topics.values()),
             "msgs_per_s": round(total / seconds, 1),
             "mb_per_s": round(sum(t["published"] * t["bytes"] for t in topics.values()) / seconds / 1e6, 3),
             "recorder_cpu_pct": None if cpu is None else round(cpu, 1), "recorder_peak_rss_mb": round(peak_rss, 1),

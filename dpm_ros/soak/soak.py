@@ -1,12 +1,13 @@
 """``dpm-ros bench soak``: the closed loop for N wall minutes, as a user runs it, watched from outside.
 
-``dpm-ros up --record BAG --report drive.json`` runs as a subprocess (:class:`UpProcess`) on the
-race track; the clock starts when up starts the simulator (after the controller is ready) and
-after N minutes up gets SIGINT, as from Ctrl-C.  Meanwhile, every ``sample_s`` seconds: each
+``dpm-ros up --record BAG`` runs as a subprocess (:class:`UpProcess`) on the
+race track; the clock starts with the first odometry (up starts the simulator once the controller
+is ready) and after N minutes up gets SIGINT, as from Ctrl-C.  Meanwhile, every ``sample_s`` seconds: each
 node's RSS, CPU share, open fds and threads (:mod:`procstat`), and the controller's cycle p50/p99
 and deadline counters from ``/controller/diagnostics`` (seen by the :class:`Witness`, which also
 counts the published messages).  Afterwards: the laps at each sample from the bag's odometry, the
-message accounting of the bag (:mod:`accounting`) and the pass lines (:mod:`verdict`).
+drive's score (laps, tracking RMSE, mean speed, time out of lane), the message accounting of the
+bag (:mod:`accounting`) and the pass lines (:mod:`verdict`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import os
 import re
 import signal
+import subprocess
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,6 +30,8 @@ MAX_RSS_GROWTH_PCT = 5.0
 MAX_P99_DRIFT_PCT = 10.0
 START_TIMEOUT_S = 600.0      # [s wall] node imports + the controller's compile, on a loaded machine
 STOP_TIMEOUT_S = 90.0
+ODOM = "/vehicle/odom"
+GATE_OPEN = "lockstep: all inputs matched; running"     # vehicle_simulator's log line
 WITNESS_GRACE_S = 2.0        # [s] the witness keeps reading after up exited (messages in flight)
 
 
@@ -82,28 +86,37 @@ def _cycle_stats(cycles: list[tuple[float, dict[str, str]]]) -> dict[str, Any]:
             "overruns": int(last["overruns"]) if "overruns" in last else None}
 
 
-def _laps_at(bag: Path, track_name: str, wall_ns: list[int]) -> list[float | None]:
-    """Laps driven by each of ``wall_ns`` (system clock), from the bag's odometry (log time = reception)."""
+def _drive(bag: Path, track_name: str, wall_ns: list[int]) -> tuple[list[float], dict[str, Any] | None]:
+    """Laps driven by each of ``wall_ns`` (system clock; the bag's log time is the reception time) and
+    the drive's score (laps, tracking RMSE, mean speed, time out of lane), from the bag's odometry."""
     import numpy as np
 
     from dpm_ros.bag import BagReader
-    from dpm_ros.evaluation.drive_score import laps_of
+    from dpm_ros.evaluation.drive_score import laps_of, score_drive
     from dpm_ros.track import load_track
 
     track = load_track(track_name)
-    t, x, y = [], [], []
+    log, stamp, x, y, vx = [], [], [], [], []
     with BagReader(bag) as reader:
-        for msg in reader.messages(topics=["/vehicle/odom"]):
+        for msg in reader.messages(topics=[ODOM]):
             odom = reader.decode(msg)
-            t.append(msg.log_time_ns)
+            log.append(msg.log_time_ns)
+            stamp.append(odom.header.stamp.sec * 1_000_000_000 + odom.header.stamp.nanosec)
             x.append(odom.pose.pose.position.x)
             y.append(odom.pose.pose.position.y)
-    ta, xa, ya = np.array(t), np.array(x), np.array(y)
-    out: list[float | None] = []
+            vx.append(odom.twist.twist.linear.x)
+    ta, xa, ya = np.array(log), np.array(x), np.array(y)
+    laps = []
     for w in wall_ns:
         n = int(np.searchsorted(ta, w, side="right"))
-        out.append(round(laps_of(track, xa[:n], ya[:n]), 3) if n >= 2 else 0.0)
-    return out
+        laps.append(round(laps_of(track, xa[:n], ya[:n]), 3) if n >= 2 else 0.0)
+    keep = sorted({s: i for i, s in enumerate(stamp)}.values())        # lockstep resends: one per stamp
+    try:
+        score = score_drive(track, [stamp[i] for i in keep], [x[i] for i in keep], [y[i] for i in keep],
+                            [vx[i] for i in keep])
+    except ValueError:
+        score = None
+    return laps, score
 
 
 def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[str, Any]:
@@ -124,18 +137,33 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
     env = session_env()
     topics = recorded_topics(load_interface())
     up_cfg = _up_config(cfg, folder)
-    args = ["--report", str(folder / "drive.json")]
+    # no `up --report`: its odometry reader would count towards the lockstep simulator's start gate
+    # (N readers, the recorder among them by count only) and could open it before the recorder matched
+    args: list[str] = []
     for s in cfg.sets:
         args += ["--set", s]
     duration = cfg.minutes * 60.0
     with environment(env):
-        witness = Witness(topics)
+        witness = Witness(topics, enabled=False)
     up = None
     try:
         up = UpProcess(folder, up_cfg, env=env, args=args)
         if not up.wait_for(r"started vehicle_simulator \(pid \d+\)", timeout=START_TIMEOUT_S):
             raise RuntimeError(f"up did not start the simulator within {START_TIMEOUT_S:.0f} s "
                                f"(exit {up.proc.poll()}); its output: {up.out}")
+        # the witness joins once the simulator's start gate is open (lockstep) or at once (realtime: no gate)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        sim_log = folder / "logs" / "vehicle_simulator.log"
+        while cfg.mode == "lockstep" and up.proc.poll() is None and GATE_OPEN not in _text(sim_log):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the simulator's start gate did not open within {START_TIMEOUT_S:.0f} s; {sim_log}")
+            time.sleep(0.05)
+        witness.enable()
+        # the clock starts with the first odometry the witness sees: the simulator is up and stepping
+        while not witness.count(ODOM) and up.proc.poll() is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"no odometry within {START_TIMEOUT_S:.0f} s of the simulator's start; {up.out}")
+            time.sleep(0.1)
         t0 = time.monotonic()
         last: dict[str, tuple[int, procstat.ProcSample]] = {}
         samples: list[dict[str, Any]] = []
@@ -166,10 +194,9 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
         if up.proc.poll() is None:
             os.kill(up.proc.pid, signal.SIGINT)          # Ctrl-C: up stops its nodes, the recorder finalizes
         try:
-            up.proc.wait(STOP_TIMEOUT_S)
-        except Exception:  # noqa: BLE001 - subprocess.TimeoutExpired: reported as the exit below
-            pass
-        up_rc = up.proc.poll()
+            up_rc = up.proc.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            up_rc = None                                  # reported as "ran: up exit None"; cleanup kills it
         time.sleep(WITNESS_GRACE_S)
         seen = witness.snapshot()
         all_cycles = witness.cycles
@@ -179,7 +206,7 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
         witness.close()
     bag = folder / "bag"
     messages = account(bag, seen)
-    laps = _laps_at(bag, cfg.track, [s["wall_ns"] for s in samples])
+    laps, drive = _drive(bag, cfg.track, [s["wall_ns"] for s in samples])
     for s, lap in zip(samples, laps):
         s["laps"] = lap
     warmup_s, window_s = scaled_windows(end_s)
@@ -190,7 +217,6 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
     cycle_pts = [(w - t_start, float(v["cycle_ms"])) for w, v in all_cycles if "plan_ms" in v and 0 <= w - t_start <= end_s]
     drift = p99_drift(cycle_pts, end_s, window_s)
     respawned = {lab: n for lab, n in _pid_counts(up.text() if up else "").items() if n > 1}
-    drive = _read_json(folder / "drive.json")
     rss_ok = all(r["growth_pct"] is not None and r["growth_pct"] <= MAX_RSS_GROWTH_PCT for r in rss.values())
     cycle_ok = drift["drift_pct"] is not None and abs(drift["drift_pct"]) <= MAX_P99_DRIFT_PCT
     ran_ok = early_exit is None and not respawned and up_rc == 0
@@ -198,7 +224,8 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
     return {
         "config": asdict(cfg), "folder": str(folder), "duration_s": round(end_s, 1), "sampler": procstat.source(),
         "windows": {"warmup_s": warmup_s, "drift_window_s": window_s,
-                    "note": "minute 5 and 10-minute windows of an hour; the same fractions of a shorter run"},
+                    "note": "minute 5 and 10-minute windows of an hour; the same fractions of a shorter run (warm-up >= 30 s); "
+                            "t = 0 at the first odometry"},
         "limits": {"max_rss_growth_pct": MAX_RSS_GROWTH_PCT, "max_p99_drift_pct": MAX_P99_DRIFT_PCT},
         "samples": samples, "rss": rss, "cycle_drift": drift,
         "cycle_all": dict(zip(("p50_ms", "p99_ms"), percentiles([c[1] for c in cycle_pts]))),
@@ -229,13 +256,11 @@ def _pid_counts(text: str) -> dict[str, int]:
     return {k: len(v) for k, v in node_pids(text).items()}
 
 
-def _read_json(path: Path) -> dict[str, Any] | None:
-    import json
-
+def _text(path: Path) -> str:
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
+        return path.read_text(errors="replace")
+    except OSError:
+        return ""
 
 
 def summary_lines(res: dict[str, Any]) -> list[str]:
@@ -257,7 +282,9 @@ def summary_lines(res: dict[str, Any]) -> list[str]:
         if not row["pass"]:
             lines.append(f"    {topic}: {row}")
     if res["drive"]:
-        lines.append(f"  drive: {res['drive'].get('laps')} laps, RMSE {res['drive'].get('tracking_rmse_m')} m")
+        from dpm_ros.evaluation.drive_score import format_score
+
+        lines.append(f"  drive (from the bag's odometry): {format_score(res['drive'])}")
     if res["early_exit"] or res["respawned"] or res["up_exit"] != 0:
         lines.append(f"  ran: up exit {res['up_exit']}, early exit {res['early_exit']}, respawned {res['respawned']}")
     return lines

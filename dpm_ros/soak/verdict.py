@@ -15,9 +15,14 @@ import numpy as np
 HOUR_S = 3600.0
 
 
+MIN_WARMUP_S = 30.0     # a node's first half minute (imports, numba/torch warm-up) is no leak, however short the run
+
+
 def scaled_windows(duration_s: float) -> tuple[float, float]:
-    """(warm-up, drift window) [s]: minute 5 and 10 minutes of an hour, the same fractions when shorter."""
-    return min(300.0, duration_s * 300.0 / HOUR_S), min(600.0, duration_s * 600.0 / HOUR_S)
+    """(warm-up, drift window) [s]: minute 5 and 10 minutes of an hour, the same fractions when shorter
+    (the warm-up at least ``MIN_WARMUP_S``, at most half the run)."""
+    warmup = min(300.0, max(MIN_WARMUP_S, duration_s * 300.0 / HOUR_S), duration_s / 2)
+    return warmup, min(600.0, duration_s * 600.0 / HOUR_S)
 
 
 def rss_growth(samples: Sequence[tuple[float, float]], warmup_s: float) -> dict[str, float | None]:
@@ -42,7 +47,7 @@ def p99_drift(cycles: Sequence[tuple[float, float]], duration_s: float, window_s
                 "last_n": len(last)}
     a, b = float(np.percentile(first, 99)), float(np.percentile(last, 99))
     return {"first_p99_ms": round(a, 3), "last_p99_ms": round(b, 3), "drift_pct": round(100.0 * (b - a) / a, 3),
-            "first_n": int(len(first)), "last_n": int(len(last))}
+            "first_n": len(first), "last_n": len(last)}
 
 
 def percentiles(values: Sequence[float]) -> tuple[float | None, float | None]:

@@ -5,8 +5,10 @@ It subscribes (raw, like ``bag_recorder``, with the QoS the recorder would reque
 topic as soon as it has a publisher, and keeps per topic the runs of publication sequence numbers
 (:mod:`dpm_ros.bag.sequence`) and the last ``tail`` (sequence, source stamp) pairs: enough to say,
 for messages the bag lacks at its end, whether they were published before or after the recorder
-stopped.  It subscribes to a topic only once ``after`` (the recorder) has: a simulator that waits
-for N readers of its odometry must not count the witness and step before the recorder listens.
+stopped.  It must not change what it measures: a lockstep simulator starts once its odometry
+has N matched readers, and the witness must not be one of them (it would open the gate before the
+recorder matched), so the soak enables it after the gate opened, and it subscribes to a topic only
+once ``after`` (the recorder) has.
 Runs in its own rclpy context on a thread of its own (the classic executor: MessageInfo).
 """
 
@@ -36,7 +38,7 @@ class Witness(Node):
 
     def __init__(self, topics: Sequence[str], cycle_topic: str = "/controller/diagnostics",
                  name: str = "dpm_ros_soak_witness", scan_period: float = 0.2, depth: int = 10000,
-                 after: str = "bag_recorder") -> None:
+                 after: str = "bag_recorder", enabled: bool = True) -> None:
         self._context = Context()
         rclpy.init(args=[], context=self._context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         super().__init__(name, context=self._context)
@@ -44,6 +46,9 @@ class Witness(Node):
         self.cycle_topic = cycle_topic
         self.depth = depth
         self.after = after
+        self.enabled = threading.Event()
+        if enabled:
+            self.enabled.set()
         self.lock = threading.Lock()
         self.sequences: dict[str, SequenceTracker] = {}
         self.tails: dict[str, collections.deque] = {}
@@ -64,7 +69,13 @@ class Witness(Node):
         while not self._stop.is_set() and self._context.ok():
             self._executor.spin_once(timeout_sec=0.05)
 
+    def enable(self) -> None:
+        """Start subscribing (the soak enables it once the simulator's start gate has opened)."""
+        self.enabled.set()
+
     def discover(self) -> None:
+        if not self.enabled.is_set():
+            return
         for name in self.topics:
             if name in self._subs:
                 continue
@@ -106,6 +117,10 @@ class Witness(Node):
                     with self.lock:
                         self.cycles.append((time.monotonic(), values))
         return cb
+
+    def count(self, topic: str) -> int:
+        with self.lock:
+            return self.counts.get(topic, 0)
 
     def subscribed(self) -> set[str]:
         return set(self._subs)
