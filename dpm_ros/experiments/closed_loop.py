@@ -120,6 +120,7 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
     if sensing is not None:
         sensing.reset()
     held = (0.0, 0.0, 0.5, math.nan, math.nan, None)   # steer, throttle, brake (the node's failsafe_hold_brake), ...
+    sensed: list[tuple] = []                           # with sensing: the odometry messages and their answers
     for _ in steps:
         ns = sec_to_ns(obs.t)
         seen = obs
@@ -151,10 +152,14 @@ def run_closed_loop(track: Track, controller: DrivingController, estimator: Late
         dca.append(math.nan if d_ca is None else d_ca)
         vrefs.append(out.v_ref)
         held = (out.steer, thr, brk, dca[-1], out.v_ref, out.v_des)
+        if sensing is not None:
+            sensed.append((ns, seen.x, seen.y, seen.vx, seen.vy, seen.r, out.steer, out.v_des, thr, brk))
         obs = sim.step(out.steer, thr, brk)
         if rule.update(obs.x, obs.y):
             break
         if bar is not None:
             bar.set_postfix(lap=f"{rule.lap:.2f}", v=f"{obs.vx:.1f}")
-    return summarize(log, track, rule, t_ctrl / max(1, len(log)),
-                     {"delta_c_alpha": np.asarray(dca), "v_ref": np.asarray(vrefs)})
+    extra = {"delta_c_alpha": np.asarray(dca), "v_ref": np.asarray(vrefs)}
+    if sensing is not None:   # (stamp, x, y, vx, vy, r measured; steer, v_des, throttle, brake answering it)
+        extra["sensed"] = np.asarray(sensed, dtype=np.float64).reshape(-1, 10)
+    return summarize(log, track, rule, t_ctrl / max(1, len(log)), extra)
