@@ -51,6 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", type=Path, default=None,
                    help="model file for the controller (and the estimator with dpm/dpmr); default: the shipped one")
     p.add_argument("--log-dir", type=Path, default=Path("runs/up/logs"))
+    p.add_argument("--namespace", default=None, metavar="NS",
+                   help="put every node under this ROS namespace (several cars on one domain: /car1/vehicle/odom, "
+                        "its own clock /car1/clock; /diagnostics stays global)")
     p.add_argument("--set", action="append", default=None, metavar="NODE.PARAM=VALUE",
                    help="a node parameter for this run, e.g. smppi_controller.samples=512 or "
                         "dpm_estimator.c_alpha_threshold=90000 (repeatable; wins over --params-file)")
@@ -75,7 +78,7 @@ def load_up_config(path: Path | None) -> dict:
         raise ValueError(f"run settings {path} do not exist")
     doc = yaml.safe_load(path.read_text()) or {}
     known = {"track", "mu", "controller", "mode", "record", "duration", "controller_params", "external",
-             "interface", "model", "respawn"}
+             "interface", "model", "respawn", "namespace"}
     unknown = set(doc) - known
     if unknown:
         raise ValueError(f"{path}: unknown keys {sorted(unknown)} (known: {sorted(known)})")
@@ -88,7 +91,7 @@ def settings_from(cfg: dict):
     return StackSettings(controller=str(cfg.get("controller", "dpmr")), track=str(cfg.get("track", "circle")),
                          model=str(cfg.get("model") or ""), interface=str(cfg.get("interface") or ""),
                          external=bool(cfg.get("external", False)), record=str(cfg.get("record") or ""),
-                         mode=str(cfg.get("mode") or "realtime"),
+                         mode=str(cfg.get("mode") or "realtime"), namespace=str(cfg.get("namespace") or ""),
                          controller_params=dict(cfg.get("controller_params") or {}))
 
 
@@ -114,7 +117,7 @@ def report_recorder(args: argparse.Namespace, iface):
         return contextlib.nullcontext()
     from dpm_ros.experiments.drive_report import DriveReportRecorder
 
-    return DriveReportRecorder(iface)
+    return DriveReportRecorder(iface, namespace=getattr(args, "namespace", None) or "")
 
 
 def write_drive_report(report, settings, cfg: dict, args: argparse.Namespace) -> None:
@@ -255,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
     for key in ("track", "mu", "controller", "mode", "duration"):
         if getattr(args, key) is not None:
             cfg[key] = getattr(args, key)
-    for key in ("record", "interface", "model"):
+    for key in ("record", "interface", "model", "namespace"):
         if getattr(args, key) is not None:
             cfg[key] = str(getattr(args, key))
     if args.external:
@@ -272,12 +275,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"up: {settings.controller.upper()} on {where}, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, "
           f"logs in {args.log_dir}; Ctrl-C, SIGTERM or SIGHUP stops")
     print(f"up: DDS {describe_dds(env)}; {policy.describe()}")
+    if settings.namespace:
+        print(f"up: namespace {settings.namespace} (its clock {settings.namespace}/clock; /diagnostics global)")
     if settings.external and duration > 0:
         print(f"up: --duration {duration:g} s of " + ("the simulator's clock (use_sim_time)" if sim_clock
                                                      else "wall time") + " from 'controller ready'")
     why = None
     with environment(env), GraphMonitor(topics=PROBE_TOPICS + (("odom",) if sim_clock else ()),
-                                        interface=iface) as probe, \
+                                        interface=iface, namespace=settings.namespace) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph, report_recorder(args, iface) as report:
         try:
             procs = start_stack(graph, settings)
@@ -295,7 +300,7 @@ def run(args: argparse.Namespace) -> int:
             if settings.record:
                 from dpm_ros.graph.stack import recorded_topics, recorder_follows
 
-                topics = recorded_topics(iface)
+                topics = recorded_topics(iface, settings.namespace)
                 if not probe.spin_until(lambda: recorder_follows(probe, topics), timeout=60.0):
                     raise RuntimeError(f"the recorder did not subscribe to the running topics within 60 s; logs in {args.log_dir}")
             finishers = ()
@@ -310,8 +315,13 @@ def run(args: argparse.Namespace) -> int:
                     sim["interface"] = str(Path(settings.interface).resolve())
                 if cfg.get("mu") is not None:
                     sim["mu"] = float(cfg["mu"])
-                sim_proc = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
-                                       params={**sim, **settings.node_params.get("vehicle_simulator", {})})
+                from dpm_ros.graph.stack import placement, scoped_files
+
+                sim_proc = graph.start("vehicle_simulator",
+                                       params_files=scoped_files(settings, [config_file("vehicle_simulator.yaml")],
+                                                                 graph.log_dir),
+                                       params={**sim, **settings.node_params.get("vehicle_simulator", {})},
+                                       **placement(settings))
                 print(f"up: started vehicle_simulator (pid {sim_proc.pid})")
                 finishers = ("vehicle_simulator",)     # its clean exit at max_duration ends the run
             t_end = time.monotonic() + duration if settings.external and duration > 0 and not sim_clock else None

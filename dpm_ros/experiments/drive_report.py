@@ -19,8 +19,9 @@ import yaml
 class DriveReportRecorder:
     """Context manager: records ``odom`` and ``steering_cmd`` under the interface's names."""
 
-    def __init__(self, interface: Any = None) -> None:
+    def __init__(self, interface: Any = None, namespace: str = "") -> None:
         self.interface = interface
+        self.namespace = namespace          # the car's namespace (``up --namespace``): its relative topics
         self.odom: list = []
         self.commands: list = []
         self._stop = threading.Event()
@@ -30,7 +31,8 @@ class DriveReportRecorder:
     def __enter__(self) -> DriveReportRecorder:
         from dpm_ros.graph.monitor import GraphMonitor
 
-        self._mon = GraphMonitor(topics=("odom", "steering_cmd"), name="dpm_ros_report", interface=self.interface)
+        self._mon = GraphMonitor(topics=("odom", "steering_cmd"), name="dpm_ros_report", interface=self.interface,
+                                 namespace=self.namespace or "")
         self._thread = threading.Thread(target=self._spin, name="dpm_ros_report", daemon=True)
         self._thread.start()
         return self

@@ -27,6 +27,8 @@ class StackSettings:
     controller_params: dict[str, Any] = field(default_factory=dict)
     #: per-node overrides applied last, {label: {param: value}} (``up --set`` / ``--params-file``)
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: ROS namespace of every node ('' = root): several cars on one domain, ``/car1/vehicle/odom`` ...
+    namespace: str = ""
 
     def __post_init__(self) -> None:
         if self.controller not in ("dpmr", "dpm", "ffnn"):
@@ -35,6 +37,63 @@ class StackSettings:
             raise ValueError(f"model file {self.model} does not exist")
         if self.mode not in ("realtime", "lockstep"):
             raise ValueError(f"mode must be realtime or lockstep, got {self.mode!r}")
+        object.__setattr__(self, "namespace", normalize_namespace(self.namespace))
+
+
+def normalize_namespace(ns: str) -> str:
+    """``car1`` / ``/car1/`` -> ``/car1``; '' and '/' -> '' (root).  A ValueError for a name ROS refuses."""
+    import re
+
+    ns = (ns or "").strip().strip("/")
+    if not ns:
+        return ""
+    if not all(re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", part) for part in ns.split("/")):
+        raise ValueError(f"namespace {ns!r}: each part must start with a letter and hold only letters, digits, _")
+    return "/" + ns
+
+
+def placement(settings: StackSettings) -> dict[str, Any]:
+    """``graph.start`` arguments that put a node under the stack's namespace.
+
+    The car's clock goes with it: ``/clock`` (absolute, what rclpy's TimeSource reads) is remapped
+    to ``<ns>/clock``, so two simulators in lockstep on one domain each drive their own sim time
+    instead of interleaving two clocks on one topic.  ``/diagnostics``, ``/rosout`` and
+    ``/parameter_events`` stay global (ROS convention: one aggregator, one log)."""
+    if not settings.namespace:
+        return {}
+    return {"namespace": settings.namespace, "remaps": {"/clock": f"{settings.namespace}/clock"}}
+
+
+def scoped_files(settings: StackSettings, files: list, out_dir: Any) -> list:
+    """The parameter files for a node under the stack's namespace.
+
+    A params file's top-level key ``pi_controller`` means ``/pi_controller`` to rcl, so under
+    ``/car1`` it would silently not apply (``use_sim_time`` false, every value the code default):
+    the copy written to ``out_dir`` names ``/car1/pi_controller`` instead.  Without a namespace the
+    files are used as they are."""
+    if not settings.namespace:
+        return list(files)
+    import yaml
+
+    out = []
+    for f in files:
+        doc = yaml.safe_load(Path(f).read_text()) or {}
+        scoped = {(k if str(k).startswith("/") else f"{settings.namespace}/{k}"): v for k, v in doc.items()}
+        dst = Path(out_dir) / f"{settings.namespace.strip('/').replace('/', '_')}_{Path(f).name}"
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_text(yaml.safe_dump(scoped, sort_keys=False))
+        out.append(dst)
+    return out
+
+
+def check_namespaced(settings: StackSettings, iface: Interface) -> None:
+    """With a namespace every contract topic must be relative (an absolute one would be shared by all cars)."""
+    if not settings.namespace:
+        return
+    absolute = sorted(t.name for t in iface.topics.values() if t.name.startswith("/"))
+    if absolute:
+        raise ValueError(f"--namespace {settings.namespace}: the interface names absolute topics {absolute}, "
+                         "which every car would share; make them relative")
 
 
 def interface_of(settings: StackSettings) -> Interface:
@@ -84,9 +143,10 @@ def pi_node_params(settings: StackSettings, iface: Interface) -> dict[str, Any]:
     return p
 
 
-def recorded_topics(iface: Interface) -> list[str]:
-    """Everything the contract names (absolute), plus /clock."""
-    return ["/clock", *(t.absolute for t in iface.topics.values())]
+def recorded_topics(iface: Interface, namespace: str = "") -> list[str]:
+    """Everything the contract names (absolute, under ``namespace``), plus the car's clock."""
+    ns = normalize_namespace(namespace)
+    return [f"{ns}/clock", *(t.absolute if t.name.startswith("/") else f"{ns}{t.absolute}" for t in iface.topics.values())]
 
 
 def recorder_follows(node: Any, topics: list[str], recorder: str = "bag_recorder") -> bool:
@@ -112,22 +172,26 @@ def start_stack(graph: Any, settings: StackSettings, *, recorder_params: dict[st
     from dpm_ros.paths import config_file
 
     iface = interface_of(settings)
+    check_namespaced(settings, iface)
+    at = placement(settings)
     procs = {}
     if settings.record:
         procs["bag_recorder"] = graph.start(
-            "bag_recorder", params_files=[config_file("bag_recorder.yaml")],
-            params={"output": str(settings.record), "compression": "zstd", "topics": recorded_topics(iface),
+            "bag_recorder", params_files=scoped_files(settings, [config_file("bag_recorder.yaml")], graph.log_dir), **at,
+            params={"output": str(settings.record), "compression": "zstd",
+                    "topics": recorded_topics(iface, settings.namespace),
                     **({"use_sim_time": iface.external.use_sim_time} if settings.external else {}),
                     **(recorder_params or {}), **settings.node_params.get("bag_recorder", {})})
     if pi_needed(settings, iface):
-        procs["pi_controller"] = graph.start("pi_controller", params_files=[config_file("pi_controller.yaml")],
+        procs["pi_controller"] = graph.start("pi_controller", params_files=scoped_files(settings, [config_file("pi_controller.yaml")], graph.log_dir), **at,
                                              params={**pi_node_params(settings, iface),
                                                      **settings.node_params.get("pi_controller", {})})
     ctrl = {**controller_node_params(settings, iface), **settings.node_params.get("smppi_controller", {})}
     if ctrl.get("risk_aware"):
-        procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=[config_file("dpm_estimator.yaml")],
+        procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=scoped_files(settings, [config_file("dpm_estimator.yaml")], graph.log_dir), **at,
                                              params={**estimator_node_params(settings, iface),
                                                      **settings.node_params.get("dpm_estimator", {})})
-    procs["smppi_controller"] = graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")],
-                                            params=ctrl)
+    procs["smppi_controller"] = graph.start(
+        "smppi_controller", params_files=scoped_files(settings, [config_file("smppi_controller.yaml")], graph.log_dir),
+        params=ctrl, **at)
     return procs

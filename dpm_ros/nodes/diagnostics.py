@@ -57,8 +57,31 @@ def status_array(ns: int, name: str, level: int, message: str, values: Iterable[
 
 
 def aggregate_publisher(node: Node):
-    """The node's publisher on ``/diagnostics`` (absolute: not remapped by the interface file)."""
-    return node.create_publisher(DiagnosticArray, TOPIC, QOS)
+    """The node's publisher on ``/diagnostics`` (absolute: not remapped by the interface file).
+
+    ``/diagnostics`` stays global under a namespace (ROS convention: one aggregator for the robot
+    fleet), so a namespaced node's status names get the namespace in front (``car1/pi_controller/speed``):
+    two cars' statuses stay apart there."""
+    pub = node.create_publisher(DiagnosticArray, TOPIC, QOS)
+    ns = node.get_namespace().strip("/")
+    return NamespacedStatuses(pub, ns) if ns else pub
+
+
+class NamespacedStatuses:
+    """A /diagnostics publisher that prefixes every status name with ``<ns>/`` (on a copy: the same
+    array may also go to the node's own, namespaced, diagnostics topic)."""
+
+    def __init__(self, pub, ns: str) -> None:
+        self.pub, self.ns = pub, ns
+
+    def publish(self, msg: DiagnosticArray) -> None:
+        out = DiagnosticArray(header=msg.header)
+        out.status = [DiagnosticStatus(level=st.level, name=f"{self.ns}/{st.name}", message=st.message,
+                                       hardware_id=st.hardware_id, values=list(st.values)) for st in msg.status]
+        self.pub.publish(out)
+
+    def __getattr__(self, name: str):
+        return getattr(self.pub, name)
 
 
 class Reporter:

@@ -91,7 +91,8 @@ def test_drive_launch_external_starts_no_simulator_and_follows_the_interface(mon
 
     mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
     base = dict(controller="dpmr", track="circle", mu="0.5", mode="realtime", record="false", bag="b",
-                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3",
+                namespace="")
     assert [n.kw["executable"] for n in mod._graph(base)] == [
         "vehicle_simulator", "pi_controller", "dpm_estimator", "smppi_controller"]
     # respawned as under `dpm-ros up`: PI, estimator, controller, never the simulator
@@ -145,7 +146,8 @@ def test_launch_parameter_dicts_name_only_declared_parameters(monkeypatch, tmp_p
     nodes = [a for a in scripted.generate_launch_description() if hasattr(a, "kw") and "executable" in a.kw]
     drive = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
     base = dict(controller="dpmr", track="circle", mu="0.5", mode="realtime", record="true", bag="b",
-                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3",
+                namespace="")
     f = tmp_path / "sim.yaml"
     f.write_text(yaml.safe_dump({"external": {"speed_command": "pedals", "use_sim_time": False}}))
     nodes += [*drive._graph(base), *drive._graph({**base, "external": "true", "interface": str(f)})]
@@ -160,8 +162,30 @@ def test_drive_launch_realtime_runs_the_documented_realtime_triggers(monkeypatch
     """mode:=realtime (the default): controller trigger timer, PI trigger odom; lockstep leaves the files' odom / v_des."""
     mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
     base = dict(controller="dpm", track="circle", mu="0.5", mode="realtime", record="false", bag="b",
-                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3")
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3",
+                namespace="")
     for mode, want in (("realtime", {"smppi_controller": "timer", "pi_controller": "odom"}), ("lockstep", {})):
         got = {n.kw["executable"]: n.kw["parameters"][1]["trigger"] for n in mod._graph({**base, "mode": mode})
                if "trigger" in n.kw["parameters"][1]}
         assert got == want, mode
+
+
+def test_drive_launch_namespace_puts_every_node_and_its_clock_under_the_car(monkeypatch):
+    """namespace:=car1 (issue [H], as `dpm-ros up --namespace car1`): every node in /car1, /clock
+    remapped to /car1/clock, the recorder's topics under /car1; no namespace: nothing added."""
+    mod = _load_with_stub_launch(monkeypatch, ROOT / "launch" / "drive.launch.py")
+    base = dict(controller="dpmr", track="circle", mu="0.5", mode="lockstep", record="true", bag="b",
+                external="false", interface="", model="", respawn="true", respawn_delay="1.0", respawn_max_retries="3",
+                namespace="car1")
+    nodes = mod._graph(base)
+    assert len(nodes) == 5
+    for n in nodes:
+        assert n.kw["namespace"] == "/car1" and n.kw["remappings"] == [("/clock", "/car1/clock")], n.kw["executable"]
+    (rec,) = [n for n in nodes if n.kw["executable"] == "bag_recorder"]
+    assert "/car1/vehicle/odom" in rec.kw["parameters"][1]["topics"] and "/car1/clock" in rec.kw["parameters"][1]["topics"]
+    import yaml
+
+    for n in nodes:    # the shipped file, keyed under the car (rcl reads 'node:' as '/node': it would not apply)
+        (key,) = yaml.safe_load(open(n.kw["parameters"][0]).read())
+        assert key == f"/car1/{n.kw['executable']}"
+    assert not any("namespace" in n.kw or "remappings" in n.kw for n in mod._graph({**base, "namespace": ""}))
