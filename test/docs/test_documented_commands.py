@@ -65,6 +65,9 @@ WHY_BENCH = ("K 16, T 5, one timed iteration; --eager: torch.compile takes minut
 WHY_FAST = "one lap, samples 16, horizon 5, eager (the car may leave the track: that ends the run, still exit 0)"
 NO_ROS2 = "no ros2cli on this machine (rclpy from PyPI wheels); "
 
+WHY_TWO_HOSTS = ('one host of a two-host deployment, running until stopped; test/graph/t'
+                 'est_multihost.py starts these executables with these parameter files on two network namespaces (root) and drives the circle')
+
 WAYS: dict[str, Way] = {
     # README: entry points
     "dpm-ros --help": Way("simple", expect="usage: dpm-ros"),
@@ -125,6 +128,23 @@ WAYS: dict[str, Way] = {
             makes=("results/circular_oracle/results.json",)),
     "dpm-ros experiment racetrack --in-process --controllers oracle --laps 10 --out results/racetrack_oracle":
         Way("simple", WHY_FAST, subs=(("--laps 10", "--laps 1"),), add=FAST_SET, makes=("results/racetrack_oracle/results.json",)),
+    # msg_docs/deploying.md (issue [H])
+    "vehicle_simulator --ros-args --params-file $VIRTUAL_ENV/share/dpm_ros/config/vehicle_simulator.yaml -p mode:=realtime":
+        Way("", WHY_TWO_HOSTS),
+    "pi_controller --ros-args --params-file $VIRTUAL_ENV/share/dpm_ros/config/pi_controller.yaml -p trigger:=odom":
+        Way("", WHY_TWO_HOSTS),
+    "dpm_estimator --ros-args --params-file $VIRTUAL_ENV/share/dpm_ros/config/dpm_estimator.yaml":
+        Way("", WHY_TWO_HOSTS),
+    "smppi_controller --ros-args --params-file $VIRTUAL_ENV/share/dpm_ros/config/smppi_controller.yaml -p risk_aware:=true -p trigger:=timer":
+        Way("", WHY_TWO_HOSTS),
+    "ros2 security create_keystore ~/dpm_keys":
+        Way("", NO_ROS2 + "sros2 is not on PyPI; test/graph/test_sros2_policy.py checks the policy file it reads"),
+    "ros2 security create_enclave ~/dpm_keys /dpm_ros/$node":
+        Way("", NO_ROS2 + "sros2 is not on PyPI; test/graph/test_sros2_policy.py checks the enclave names of the policy"),
+    "ros2 security create_permission ~/dpm_keys /dpm_ros/$node config/sros2/dpm_ros.policy.xml":
+        Way("", NO_ROS2 + "sros2 is not on PyPI; test/graph/test_sros2_policy.py checks this policy file"),
+    "vehicle_simulator --ros-args --enclave /dpm_ros/vehicle_simulator --params-file ...":
+        Way("", "needs the keystore made by the sros2 commands above (a full ROS install); '...' stands for the params file"),
     # README: installing
     "vehicle_simulator --ros-args --params-file $VIRTUAL_ENV/share/dpm_ros/config/vehicle_simulator.yaml":
         Way("bags", "$VIRTUAL_ENV is this venv; realtime until SIGINT, the topic source of the bag recordings"),
