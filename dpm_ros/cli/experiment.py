@@ -66,6 +66,13 @@ def run_sensing(args: argparse.Namespace) -> int:
     from dpm_ros.provenance import command_line, git_commit
     from dpm_ros.vehicle.sensing import load_sensing
 
+    out = args.out or Path("results") / "sensing"
+    if args.report_only:                                       # README and the closed-loop plot from results.json
+        from dpm_ros.experiments.sensing_report import rebuild
+
+        rebuild(out)
+        print(f"wrote {out / 'README.md'}")
+        return 0
     if not args.in_process:
         raise ValueError("experiment sensing runs in-process (--in-process): deterministic, the lockstep graph's floats")
     if args.laps < 1 or args.race_laps < 0 or not (args.remedy_tau > 0):

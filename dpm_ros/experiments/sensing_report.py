@@ -138,8 +138,23 @@ def write_readme(res: dict, out_dir: Path) -> None:
                      f"{r['track']} | {_f(r['mu'], 'g') if r['mu'] is not None else '–'} | {lap} | {_f(r['rmse'])} | "
                      f"{_f(r['mean_speed'], '.2f')} ({100 * r['mean_speed_ratio']:.0f} %) | "
                      f"{lost} of {sc.get('measured', '?')} |")
+    done = {f"{r['preset']}_{r['track']}_mu{r['mu']}_tau{r['filter_tau']:g}" for r in rows}
+    missing = [lab for lab in s.get("planned_runs", []) if lab not in done]
+    if missing:
+        lines += ["", f"**Not driven** ({len(missing)} of {len(s['planned_runs'])} planned runs; the experiment "
+                  "was stopped, see the notes): " + ", ".join(f"`{m}`" for m in missing) + "."]
     lines += ["", "![closed_loop_lap.png](closed_loop_lap.png)", ""]
     notes = out_dir / "NOTES.md"
     if notes.is_file():
         lines += ["## Notes", "", notes.read_text().strip(), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
+
+
+def rebuild(out_dir: Path) -> None:
+    """README and the closed-loop plot again from ``out_dir/results.json`` (after an interrupted run)."""
+    import json
+
+    res = json.loads((Path(out_dir) / "results.json").read_text())
+    if res["closed_loop"]:
+        plot_closed_loop(Path(out_dir), res["closed_loop"], Path(out_dir) / "closed_loop_lap.png")
+    write_readme(res, Path(out_dir))
