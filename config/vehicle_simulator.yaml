@@ -25,7 +25,7 @@ vehicle_simulator:
     lockstep_inputs: [steering, pedals]
     publish_ground_truth: true
     publish_clock: true
-    wait_for_subscribers: 0   # lockstep: before t_0 also wait for this many odometry subscribers
+    wait_for_subscribers: 0   # before t_0 wait for this many odometry subscribers (lockstep: and the inputs; realtime: the clock starts then)
     wait_for_all_outputs: false  # ... and for one subscriber on every other output
     max_duration: 0.0         # [s sim] stop and exit 0 after this; 0 = unlimited
     interface: ""             # topic contract YAML (names, QoS, frames); "" = the defaults of config/interface.yaml

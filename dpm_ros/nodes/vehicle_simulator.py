@@ -126,10 +126,10 @@ SPECS = (
               dynamic=False),
     ParamSpec("publish_clock", True, "publish /clock (this node is the clock source)", kind=BOOL,
               dynamic=False),
-    ParamSpec("wait_for_subscribers", 0, "lockstep: before the first step also wait until vehicle/odom has "
-              "this many subscribers (so recorders and monitors miss nothing)", kind=INT, lo=0, hi=1000,
-              dynamic=False),
-    ParamSpec("wait_for_all_outputs", False, "lockstep: with wait_for_subscribers, also wait until every "
+    ParamSpec("wait_for_subscribers", 0, "before publishing t_0 wait until vehicle/odom has this many "
+              "subscribers (so recorders and monitors miss nothing); realtime: the clock starts then",
+              kind=INT, lo=0, hi=1000, dynamic=False),
+    ParamSpec("wait_for_all_outputs", False, "with wait_for_subscribers, also wait until every "
               "other output (actuators, ground truth) has a subscriber", kind=BOOL, dynamic=False),
     ParamSpec("max_duration", 0.0, "stop and exit 0 after this much sim time; 0 = unlimited", lo=0.0,
               unit="s (sim)"),
@@ -237,12 +237,15 @@ class VehicleSimulatorNode(Node):
         self._wait_since = time.monotonic()
         self._last_send = time.monotonic()
         self._timer = None
-        if self.mode == "realtime" or not self.wait_for_subscribers:
-            # gated lockstep: t_0 goes out once every reader is matched (the gate publishes it), not before:
-            # published before a recorder matched, it (and its resends) could never be in the bag
+        if not self.wait_for_subscribers:
+            # gated (wait_for_subscribers > 0): t_0 goes out once every reader is matched (the gate publishes
+            # it), not before: published before a recorder matched, it (and its resends) could never be in the bag
             self._publish()
         if self.mode == "realtime":
-            self._make_realtime_timer()
+            if self.wait_for_subscribers:
+                self._timer = self.create_timer(0.01, self._realtime_gate, clock=self._steady)
+            else:
+                self._make_realtime_timer()
             self.get_logger().info(
                 f"realtime at {self.rate_hz:g} Hz x {self.speed_factor:g}, track {self.track.name}")
         else:
@@ -439,6 +442,18 @@ class VehicleSimulatorNode(Node):
 
     def _realtime_tick(self) -> None:
         self._step()
+
+    def _realtime_gate(self) -> None:
+        """Realtime with ``wait_for_subscribers``: the clock starts once the readers are matched."""
+        missing = self._missing_subscribers()
+        if missing:
+            if not self._logged_wait:
+                self._logged_wait = True
+                self.get_logger().info(f"realtime: waiting for {', '.join(missing)}")
+            return
+        self.get_logger().info("realtime: every reader matched; running")
+        self._publish()
+        self._make_realtime_timer()
 
     def _lockstep_ready(self) -> bool:
         """Commands answer the odometry published at this step (its stamp: the state's time, older than
