@@ -208,10 +208,21 @@ def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
     stamped_in_cut = [r for r in after if t_down * 1e9 + 0.2e9 < r.t_ns < (t_up_ns or 0)]
     fresh = [r for r in after if t_up_ns is not None and r.t_ns >= t_up_ns]
 
+    def level_at(name_part: str, when: float) -> int | None:
+        rows = [lev for wall, name, lev, _ in diag_rows if name_part in name and wall < when]
+        return rows[-1] if rows else None
+
     def first(name_part: str, level: int, since: float) -> float | None:
+        """Seconds from the cut to the first change to ``level`` after ``since`` (a status is re-sent
+        every second unchanged: only a change counts); 0.0 when it already was at ``level`` then."""
+        prev = level_at(name_part, since)
+        if prev == level:
+            return 0.0
         for wall, name, lev, _ in diag_rows:
-            if name_part in name and lev == level and wall >= since:
-                return wall - w0
+            if name_part in name and wall >= since:
+                if lev == level and prev != level:
+                    return wall - w0
+                prev = lev
         return None
 
     v_cut = next((o.vx for o in odom if o.wall >= w0), math.nan)
@@ -220,6 +231,7 @@ def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
         "cut": True, "down_s": (w1 - w0) if math.isfinite(w1) else None, "t_sim_down": t_down,
         "commands_received_during_cut": len(during),
         "commands_stamped_inside_cut": len(stamped_in_cut),
+        "pi_level_at_cut": level_at("pi_controller", w0),              # 0 OK, 1 WARN (already stale)
         "pi_safe_stop_after_s": first("pi_controller", 1, w0),        # WARN: v_des stale, safe stop
         "sim_failsafe_after_s": first("vehicle_simulator", 1, w0),    # WARN: stale steering
         "pi_back_ok_after_s": first("pi_controller", 0, w1),
