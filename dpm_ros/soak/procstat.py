@@ -64,3 +64,12 @@ def cpu_share(a: ProcSample, b: ProcSample) -> float:
 
 def source() -> str:
     return "psutil" if psutil is not None else "/proc"
+
+
+def machine() -> dict[str, object]:
+    """CPUs and the 1/5/15-minute load averages now: a benchmark's numbers mean little without them."""
+    try:
+        load = [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        load = []
+    return {"cpus": os.cpu_count(), "load_avg_1_5_15": load}

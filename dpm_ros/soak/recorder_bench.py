@@ -190,6 +190,7 @@ def run_bench(cfg: BenchConfig, out: Path | None = None) -> dict[str, Any]:
     from dpm_ros.graph.env import session_env
 
     env = session_env()
+    machine_start = procstat.machine()
     folder = Path(out) if out else Path(tempfile.mkdtemp(prefix="dpm_ros_recbench_"))
     try:
         runs = []
@@ -212,7 +213,8 @@ def run_bench(cfg: BenchConfig, out: Path | None = None) -> dict[str, Any]:
             why = [w for w, c in (("lost messages", limit["lost"]), ("lagged", limit["lags"]),
                                   ("the publisher could not keep the rate", not limit["publisher_kept_rate"])) if c]
             lim = {"multiplier": limit["multiplier"], "msgs_per_s": limit["msgs_per_s"], "why": ", ".join(why)}
-        return {"config": asdict(cfg), "lag_limit_ms": LAG_LIMIT_MS, "sampler": procstat.source(),
+        return {"config": asdict(cfg), "machine_start": machine_start, "machine_end": procstat.machine(),
+                "lag_limit_ms": LAG_LIMIT_MS, "sampler": procstat.source(),
                 "runs": runs, "limit": lim, "pass": ok}
     finally:
         if out is None:
@@ -221,7 +223,9 @@ def run_bench(cfg: BenchConfig, out: Path | None = None) -> dict[str, Any]:
 
 def summary_lines(res: dict[str, Any]) -> list[str]:
     s = res["runs"][0]
-    lines = [f"recorder at the stated rates ({s['seconds']:g} s, {s['msgs_per_s']:.0f} msg/s, {s['mb_per_s']} MB/s): "
+    lines = [f"machine: {res['machine_start']['cpus']} CPUs, load {res['machine_start']['load_avg_1_5_15']} at the "
+             f"start, {res['machine_end']['load_avg_1_5_15']} at the end"]
+    lines += [f"recorder at the stated rates ({s['seconds']:g} s, {s['msgs_per_s']:.0f} msg/s, {s['mb_per_s']} MB/s): "
              f"{'PASS' if res['pass'] else 'FAIL'}; published {s['published']}, in the bag {s['in_bag']}, lost "
              f"{s['lost']}; recorder CPU {s['recorder_cpu_pct']} % of a core, largest write {s['max_write_ms']} ms, "
              f"largest reception-to-write delay {s['max_delay_ms']} ms"]

@@ -135,6 +135,7 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
     if (folder / "bag").exists():
         raise ValueError(f"{folder / 'bag'} exists already: give an empty --out folder")
     env = session_env()
+    machine_start = procstat.machine()
     topics = recorded_topics(load_interface())
     up_cfg = _up_config(cfg, folder)
     # no `up --report`: its odometry reader would count towards the lockstep simulator's start gate
@@ -223,6 +224,7 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
     last_cycle = _cycle_stats(all_cycles[-1:]) if all_cycles else {}
     return {
         "config": asdict(cfg), "folder": str(folder), "duration_s": round(end_s, 1), "sampler": procstat.source(),
+        "machine_start": machine_start, "machine_end": procstat.machine(),
         "windows": {"warmup_s": warmup_s, "drift_window_s": window_s,
                     "note": "minute 5 and 10-minute windows of an hour; the same fractions of a shorter run (warm-up >= 30 s); "
                             "t = 0 at the first odometry"},
@@ -268,7 +270,8 @@ def summary_lines(res: dict[str, Any]) -> list[str]:
     p = res["pass"]
     lines = [f"soak {res['config']['mode']} {res['duration_s'] / 60:.1f} min on {res['config']['track']}: "
              f"{'PASS' if p['all'] else 'FAIL'} (sampler {res['sampler']}; warm-up {res['windows']['warmup_s']:.0f} s, "
-             f"drift windows {res['windows']['drift_window_s']:.0f} s)"]
+             f"drift windows {res['windows']['drift_window_s']:.0f} s; {res['machine_start']['cpus']} CPUs, load "
+             f"{res['machine_start']['load_avg_1_5_15']} -> {res['machine_end']['load_avg_1_5_15']})"]
     for lab, r in res["rss"].items():
         lines.append(f"  RSS {lab:18s} {r['from_mb']} -> {r['to_mb']} MB ({r['growth_pct']} %)")
     d = res["cycle_drift"]

@@ -102,6 +102,23 @@ WAYS: dict[str, Way] = {
             "second finds the first's cache marker", add=("--next-starts", "1"),
             env=(("TORCH_COMPILE_DISABLE", "1"),), expect="cache hit", makes=("results/bench/startup.json",),
             timeout=300.0),
+    # README: an hour under load (issue [M]); exit 1 is a failed pass line, which a loaded machine may give
+    "dpm-ros bench soak --minutes 60 --json results/soak/soak_lockstep.json":
+        Way("simple", "half a minute, fast controller settings (test/soak/test_soak_long.py runs 2 minutes)",
+            subs=(("--minutes 60", "--minutes 0.5"),), add=("--sample-s", "5", *FAST_UP), ok=(0, 1),
+            expect="messages: published", makes=("results/soak/soak_lockstep.json", "results/soak/soak_lockstep.png"),
+            timeout=900.0),
+    "dpm-ros bench soak --minutes 60 --mode realtime --json results/soak/soak_realtime.json":
+        Way("simple", "half a minute, fast controller settings", subs=(("--minutes 60", "--minutes 0.5"),),
+            add=("--sample-s", "5", *FAST_UP), ok=(0, 1), expect="messages: published",
+            makes=("results/soak/soak_realtime.json", "results/soak/soak_realtime.png"), timeout=900.0),
+    "dpm-ros bench recorder --json results/soak/recorder.json":
+        Way("simple", "3 s at the stated rates, no step-up runs", add=("--seconds", "3", "--steps", ""), ok=(0, 1),
+            expect="recorder at the stated rates", makes=("results/soak/recorder.json",), timeout=600.0),
+    "dpm-ros bench recorder --seconds 30 --json results/soak/recorder_30s.json":
+        Way("simple", "3 s at the stated rates, one 2-s step-up run",
+            subs=(("--seconds 30", "--seconds 3"),), add=("--steps", "2", "--step-seconds", "2"), ok=(0, 1),
+            expect="limit:", makes=("results/soak/recorder_30s.json",), timeout=600.0),
     "dpm-ros up":
         Way("simple", "lockstep, 2 s simulated, fast controller settings (realtime until Ctrl-C otherwise)",
             add=("--mode", "lockstep", "--duration", "2", *FAST_UP), expect="up: exit codes"),
