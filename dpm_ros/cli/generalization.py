@@ -40,17 +40,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--laps", type=int, default=3, help="circle laps per closed-loop run")
     p.add_argument("--samples", type=int, default=None, help="SMPPI K for every controller alike (default: the yaml's)")
     p.add_argument("--replay-steps", type=int, default=300, help="closed-loop-quality: control steps replayed")
+    p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes' (the reading)")
     p.add_argument("--report-only", action="store_true", help="rebuild README and plots from results.json")
     p.set_defaults(func=run)
 
 
-def settings_text(args, cfg, overrides: dict) -> str:
+def settings_text(args, cfg) -> str:
     t = cfg.train
-    return (f"Settings (equal for both models): `{args.config or 'config/training.yaml'}`, epoch budget {t.epochs}, "
-            f"batch {t.batch_size}, lr {t.lr}, early stopping patience {t.patience} on the 7:3 segment split "
-            f"(split seed {cfg.dataset.seed}), 1 torch thread; closed loop in-process on the circle, "
-            f"{args.laps} laps per run, SMPPI settings of `config/smppi_controller.yaml` with {overrides} for every "
-            f"controller (compile off: the same numbers, no 2-core compile wait).")
+    return (f"Training settings (equal for both models): `{args.config or 'config/training.yaml'}` — batch {t.batch_size}, "
+            f"lr {t.lr}, early stopping patience {t.patience} on the 7:3 segment split (split seed {cfg.dataset.seed}), "
+            "1 torch thread, epoch budget per study below.  Closed loop: in-process on the circle (R 20 m), SMPPI "
+            "settings of `config/smppi_controller.yaml` with the study's overrides for every controller alike "
+            "(compile off: the same arithmetic without the 2-core compile wait); DPM-R's C_α,th calibrated per model "
+            "by `dpm-ros calibrate`'s rule on the μ = 1 windows of that model's own training episodes.")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -99,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
         import json
 
         results.write_text(json.dumps(doc, indent=0))
-    readme = rep.write_report(args.out, doc, settings_text(args, cfg, overrides))
+    notes = args.notes.read_text() if args.notes else ""
+    readme = rep.write_report(args.out, doc, settings_text(args, cfg), notes)
     print(f"generalization: {len(doc.get('rows', []))} rows in {results}; {readme}")
     return 0

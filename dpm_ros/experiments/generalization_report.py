@@ -64,7 +64,7 @@ def data_efficiency_section(doc, out: Path) -> str:
     for m in minutes:
         for k in MODELS:
             cells = [_fmt(*_stats(rows, data_minutes=m, model=k, eval=e, metric=met)) for e, met, _ in DE_METRICS]
-            lines.append(f"| {m:g} | {k} | " + " | ".join(cells) + " |")
+            lines.append(f"| {m:.1f} | {k} | " + " | ".join(cells) + " |")
     png = _plot_data_efficiency(rows, minutes, out / "data_efficiency.png")
     verdict = _verdict_data_efficiency(rows, minutes)
     seeds_txt = ", ".join(str(s) for s in seeds)
@@ -95,8 +95,10 @@ def _plot_data_efficiency(rows, minutes, path: Path) -> Path | None:
                 continue
             ax.errorbar(minutes, mean, yerr=std, marker="o", capsize=3, color=c, label=k.upper().replace("FFNN", "FF-NN"))
         ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_xticks(minutes)
-        ax.set_xticklabels([f"{m:g}" for m in minutes])
+        ax.set_xticklabels([f"{m:.0f}" for m in minutes])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("training data [min]")
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
@@ -125,16 +127,16 @@ def _verdict_data_efficiency(rows, minutes) -> str:
             if np.isfinite(f) and np.isfinite(d):
                 wins.append((m, "DPM" if d < f else "FF-NN", f / d))
         if wins:
-            dpm_at = [f"{m:g}" for m, w, _ in wins if w == "DPM"]
-            txt = ", ".join(f"{m:g} min {r:.2f}×" for m, _, r in wins)
+            dpm_at = [f"{m:.1f}" for m, w, _ in wins if w == "DPM"]
+            txt = ", ".join(f"{m:.1f} min {r:.2f}×" for m, _, r in wins)
             parts.append(f"{lab}: the DPM is lower at {', '.join(dpm_at) + ' min' if dpm_at else 'no size'} "
                          f"(FF-NN/DPM error ratio {txt})")
     small, large = min(minutes), max(minutes)
     lat = [_stats(rows, data_minutes=m, model="dpm", eval="validation", metric="latent_fy_rear_nrmse")[0]
            for m in (small, large)]
     if all(np.isfinite(lat)):
-        parts.append(f"the DPM's latent rear force nRMSE is {lat[0]:.3f} at {small:g} min and {lat[1]:.3f} at "
-                     f"{large:g} min")
+        parts.append(f"the DPM's latent rear force nRMSE is {lat[0]:.3f} at {small:.1f} min and {lat[1]:.3f} at "
+                     f"{large:.1f} min")
     return "; ".join(parts) + "." if parts else "no rows yet."
 
 
@@ -331,7 +333,7 @@ def quality_section(doc, out: Path) -> str:
             "\n**Verdict.** Position error after 3 s: " + ("; ".join(parts) if parts else "n/a") + ".\n")
 
 
-def write_report(out: Path, doc: dict, settings_text: str) -> Path:
+def write_report(out: Path, doc: dict, settings_text: str, notes: str = "") -> Path:
     import copy
 
     out.mkdir(parents=True, exist_ok=True)
@@ -340,12 +342,15 @@ def write_report(out: Path, doc: dict, settings_text: str) -> Path:
     sections = [data_efficiency_section(d, out), extrapolation_section(d, out, "friction"),
                 extrapolation_section(d, out, "speed"), quality_section(d, out)]
     done = sorted(d.get("studies", {}))
+    per = "\n".join(f"- `{k}`: epoch budget {v.get('epochs')}, seeds {v.get('seeds')}, circle laps per run {v.get('laps')}, "
+                    f"controller overrides {v.get('controller_overrides')}, git {v.get('git')}"
+                    for k, v in sorted(d.get("studies", {}).items()))
     text = ("# Generalization study: when does the physics prior pay off? (issue [I])\n\n"
             "Produced by the commands below (`results.json`: one row per {experiment, model, seed, data_minutes, "
             "train_mu, eval, metric, value}; the work folder with every trained model and finished run is "
             "`--work`, resumable with `--resume`).\n\n```bash\n" + cmds + "\n```\n\n"
-            f"Studies in this folder: {', '.join(done) if done else 'none'}.\n\n{settings_text}\n\n" +
-            "\n".join(s for s in sections if s))
+            f"Studies in this folder: {', '.join(done) if done else 'none'}.\n\n{settings_text}\n\n{per}\n\n" +
+            "\n".join(s for s in sections if s) + (f"\n## Notes\n\n{notes.strip()}\n" if notes.strip() else ""))
     path = out / "README.md"
     path.write_text(text)
     return path
