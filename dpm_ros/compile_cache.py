@@ -1,10 +1,10 @@
-"""A persistent ``torch.compile`` cache for the controller's model step, under the user's cache folder.
+"""A persistent compile cache for the controller's model step, under the user's cache folder.
 
-The first start of a controller compiles the model step (inductor: C++ kernels, about a minute on
-a quiet 2-core machine, minutes on a loaded one).  Torch's own FX-graph and AOTAutograd caches can
-keep the result, but by default they live in ``/tmp/torchinductor_<user>``, which a reboot, a
-container or a private /tmp empties, so every start compiled again.  Here each model gets its own
-inductor cache folder::
+The first start of a controller compiles the model step (AOTInductor packages, one per call
+shape, :mod:`dpm_ros.compile_aot`: a few minutes on a quiet 2-core machine); the next starts load
+them.  Torch's own caches live in ``/tmp/torchinductor_<user>`` by default, which a reboot, a
+container or a private /tmp empties.  Here each model gets its own cache folder (the packages in
+``aot/``, inductor's caches for the ``torch.compile`` fallback in ``inductor/``)::
 
     $DPM_ROS_CACHE_DIR                      (if set)
     $XDG_CACHE_HOME/dpm_ros/compile/<model>-<key>   (default ~/.cache/dpm_ros/compile/...)
@@ -162,6 +162,6 @@ def describe(cache: CompileCache) -> str:
     """The node's start-up line about this compile."""
     if cache.warm:
         return f"loading the compiled model step from the cache {cache.path} (compiled before) ..."
-    return (f"compiling the model step (torch.compile) ... (first start for this model and torch "
+    return (f"compiling the model step (AOTInductor, one package per call shape) ... (first start for this model and torch "
             f"{cache.parts['torch']}: a minute or more; cached for the next starts in {cache.path})")
 

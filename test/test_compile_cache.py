@@ -142,3 +142,146 @@ def test_startup_bench_reads_the_node_lines():
     assert out["ready_s"] == 4.0 and out["node_compile_s"] == 21.5
     with pytest.raises(RuntimeError, match="torch.compile failed"):
         note_line({}, "[WARN] [smppi_controller]: torch.compile failed: running eager (slower)\n", 1.0)
+
+
+class Stepper(torch.nn.Module):
+    """A model step with a carry like the DPM's: ``(history, carry) -> (residual, carry)``."""
+
+    def __init__(self, seed: int = 0):
+        super().__init__()
+        torch.manual_seed(seed)
+        self.layer = torch.nn.Linear(10, 3)
+
+    def rollout_step(self, history, carry):
+        z = torch.tanh(self.layer(history.reshape(history.shape[0], -1)))
+        a = z[:, 0] if carry is None else 0.5 * (carry[0] + z[:, 0])
+        return z, (a, None)
+
+
+def test_aot_signature_tells_shapes_strides_and_carry_apart():
+    from dpm_ros.compile_aot import signature
+
+    buf = torch.zeros(6, 5, 8)
+    window = buf[1:3].permute(2, 0, 1)                  # the rollout's (K, H, 5) view
+    assert signature((window, None)) == signature((buf[3:5].permute(2, 0, 1), None))
+    assert signature((window, None)) != signature((window.contiguous(), None))      # strides
+    assert signature((window, None)) != signature((window[:4], None))               # K
+    a = torch.zeros(8)
+    assert signature((window, None)) != signature((window, (a, None)))              # first / later step
+    assert signature((window, (a, None))) != signature((window, (a, a)))
+    with pytest.raises(TypeError):
+        signature((window, "x"))
+
+
+def test_aot_step_without_package_or_failing_takes_the_fallback(tmp_path, caplog):
+    """No package and not compiling: torch.compile's step; an export failure: fallback with one WARN."""
+    from dpm_ros.compile_aot import AOTStep
+
+    m = Stepper()
+    calls = []
+
+    def fallback(*args):
+        calls.append(args)
+        return m.rollout_step(*args)
+
+    h = torch.ones(4, 2, 5)
+    step = AOTStep(m, m.rollout_step, tmp_path / "aot", fallback, compile_missing=False)
+    step(h, None)
+    step(h, None)
+    assert len(calls) == 2 and not step.compiled and not list(tmp_path.glob("**/*.pt2"))
+
+    def broken(path, args):
+        raise RuntimeError("no compiler\nmore")
+
+    step = AOTStep(m, m.rollout_step, tmp_path / "aot", fallback)
+    step._compile = broken
+    with caplog.at_level("WARNING", logger="dpm_ros"):
+        out, _ = step(h, None)
+        step(h, None)
+    assert torch.equal(out, m.rollout_step(h, None)[0]) and len(calls) == 4
+    assert [r.getMessage() for r in caplog.records] == ["AOTInductor step failed (no compiler); torch.compile for this shape"]
+
+
+@pytest.mark.long
+def test_aot_packages_load_in_a_new_process_and_a_new_model_compiles(tmp_path):
+    """Real AOTInductor compiles: a fresh process (empty /tmp) loads the packages, same outputs as eager."""
+    script = textwrap.dedent("""
+        import json, sys, torch
+        sys.path.insert(0, sys.argv[2])
+        from test_compile_cache import Stepper
+        from dpm_ros.compile_aot import AOTStep
+        from dpm_ros.compile_cache import for_model
+        m = Stepper(int(sys.argv[1]))
+        c = for_model(m)
+        step = AOTStep(m, m.rollout_step, c.path / "aot", fallback=None)
+        buf = torch.randn(6, 5, 8, generator=torch.Generator().manual_seed(3))
+        h = buf[1:3].permute(2, 0, 1)
+        with torch.no_grad():
+            first, carry = step(h, None)
+            later, _ = step(h, carry)
+            e_first, e_carry = m.rollout_step(h, None)
+            e_later, _ = m.rollout_step(h, e_carry)
+        rel = max(float((a - b).abs().max() / b.abs().max()) for a, b in
+                  ((first, e_first), (carry[0], e_carry[0]), (later, e_later)))
+        print(json.dumps({"path": str(c.path), "compiled": len(step.compiled), "loaded": len(step.loaded),
+                          "rel": rel, "none_kept": carry[1] is None}))
+    """)
+    outs = []
+    for i, seed in enumerate((0, 0, 1)):
+        (tmp_path / f"tmp{i}").mkdir()
+        env = dict(os.environ, DPM_ROS_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path / f"tmp{i}"))
+        env.pop("TORCHINDUCTOR_CACHE_DIR", None)
+        done = subprocess.run([sys.executable, "-c", script, str(seed), os.path.dirname(__file__)], env=env,
+                              capture_output=True, text=True, timeout=1200, check=False)
+        assert done.returncode == 0, done.stderr[-3000:]
+        outs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    assert (outs[0]["compiled"], outs[0]["loaded"]) == (2, 0)          # first start: first + later step
+    assert (outs[1]["compiled"], outs[1]["loaded"]) == (0, 2)          # second start: loads, no compile
+    assert outs[1]["path"] == outs[0]["path"] and outs[2]["path"] != outs[0]["path"]
+    assert (outs[2]["compiled"], outs[2]["loaded"]) == (2, 0)          # new weights: compiles again
+    assert all(o["rel"] <= 1e-6 and o["none_kept"] for o in outs), outs
+
+
+@pytest.mark.long
+def test_controller_second_start_loads_the_packages_and_plans_as_eager(monkeypatch, tmp_path):
+    """enable_compile: the first controller compiles one package per call shape, a second one only loads
+    them (no tracing), and both plan what the eager controller plans (1e-6 relative)."""
+    from dpm_ros.mppi.settings import build_controller, load_controller_settings
+    from dpm_ros.track import load_track
+
+    monkeypatch.setenv(cc.ENV_DIR, str(tmp_path))
+    v = load_controller_settings(overrides={"samples": 16, "horizon": 4, "threads": 1})
+    track = load_track(v["track"])
+    h = torch.zeros((4, 5), dtype=torch.float64)
+    h[:, 0], h[:, 3], h[:, 4] = 6.0, 0.05, 6.0
+    pose = torch.tensor([0.0, -1.0, 0.1], dtype=torch.float64)
+
+    def plans(ctl):
+        out = [ctl.smppi.plan(h, pose, 8.0) for _ in range(2)]
+        return torch.cat([torch.cat([p.actions.reshape(-1), p.trajectory.reshape(-1)]) for p in out])
+
+    eager = plans(build_controller({**v, "compile": False}, track))
+    steps = []
+    for _ in range(2):
+        ctl = build_controller(v, track, compile_now=False)
+        assert ctl.enable_compile()
+        steps.append(ctl.model.rollout_step)
+        got = plans(ctl)
+        assert float((got - eager).abs().max() / eager.abs().max()) <= 1e-6
+    assert len(steps[0].compiled) == 4 and not steps[0].loaded        # K and 1 sample, first and later step
+    assert not steps[1].compiled and sorted(steps[1].loaded) == sorted(steps[0].compiled)
+    assert all(r is not steps[1].fallback for r in steps[1].runners.values())
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the AOT packages on cuda are untested")
+@pytest.mark.long
+def test_aot_step_on_cuda(tmp_path):
+    from dpm_ros.compile_aot import AOTStep
+
+    m = Stepper().cuda()
+    step = AOTStep(m, m.rollout_step, tmp_path, fallback=None)
+    h = torch.randn(8, 2, 5, device="cuda")
+    with torch.no_grad():
+        got, _ = step(h, None)
+        want, _ = m.rollout_step(h, None)
+    assert step.compiled and torch.allclose(got, want, rtol=1e-6, atol=1e-7)

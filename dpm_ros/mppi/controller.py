@@ -35,6 +35,8 @@ from dpm_ros.mppi.smppi import SMPPI, PlanResult
 # a full (K, width) copy per layer on CPU; without it the bias rides in the fused elementwise
 # kernels (≈10 % of a K = 2048 rollout step, measured with ``dpm-ros bench controller``).
 COMPILE_OPTIONS = {"pattern_matcher": False}
+#: in the cache key: a change to how the AOT packages are made (dpm_ros.compile_aot) starts a new folder
+AOT_VERSION = 1
 
 
 #: the failure reasons ``ControlOutput.fallback`` may carry (None: a normal plan)
@@ -93,18 +95,24 @@ class DrivingController:
         return self.anytime.ladder if self.anytime is not None else (self.smppi.config.samples,)
 
     def enable_compile(self) -> bool:
-        """Fuse the model step with ``torch.compile`` and compile it now (seconds) on a dummy plan.
+        """Compile the model step now (a first start: a minute or more) or load it from the cache (seconds).
 
-        Returns False (and stays eager) when compiling fails, e.g. without a C compiler.  The
-        sampling generator is re-seeded afterwards, so the warm-up leaves no trace in the results.
+        The model's ``rollout_step`` runs as AOTInductor packages in the model's cache folder
+        (:mod:`dpm_ros.compile_aot`): the warm-up plan compiles one per call shape on a first
+        start and loads them on the next ones (no tracing).  A shape without a package, or one
+        that fails to export, runs ``torch.compile``; returns False (and stays eager) when that
+        fails too, e.g. without a C compiler.  The sampling generator is re-seeded afterwards, so
+        the warm-up leaves no trace in the results.
         """
         import logging
         import time
 
+        from dpm_ros.compile_aot import AOTStep
+
         eager_step = getattr(self.model, "rollout_step", None)
         eager_model = self.smppi.model
-        # a persistent inductor cache per model (dpm_ros.compile_cache): the next start loads the
-        # compiled kernels instead of compiling them again
+        # a persistent cache folder per model (dpm_ros.compile_cache): the AOT packages and
+        # inductor's own caches (for the torch.compile fallback)
         cache = self.compile_cache()
         cache.activate()
         started = time.monotonic()
@@ -113,10 +121,14 @@ class DrivingController:
         torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
         try:
             if eager_step is not None:
-                self.model.rollout_step = torch.compile(eager_step, dynamic=False, options=COMPILE_OPTIONS)
+                fallback = torch.compile(eager_step, dynamic=False, options=COMPILE_OPTIONS)
+                aot = AOTStep(self.model, eager_step, cache.path / "aot", fallback, options=COMPILE_OPTIONS)
+                self.model.rollout_step = aot
             else:
                 self.smppi.model = torch.compile(self.model, dynamic=False, options=COMPILE_OPTIONS)
             self.warm_up()
+            if eager_step is not None:
+                aot.compile_missing = False   # a new shape later (samples changed) takes torch.compile
             cache.mark_compiled(time.monotonic() - started)
             return True
         except Exception as err:  # noqa: BLE001 - any compiler failure: fall back to eager
@@ -131,7 +143,8 @@ class DrivingController:
         """The persistent compile cache of this model step (a :class:`dpm_ros.compile_cache.CompileCache`)."""
         from dpm_ros.compile_cache import for_model
 
-        return for_model(self.model, self.smppi.config.device, self.smppi.config.dtype, COMPILE_OPTIONS)
+        return for_model(self.model, self.smppi.config.device, self.smppi.config.dtype,
+                         {**COMPILE_OPTIONS, "aot_packages": AOT_VERSION})
 
     def warm_up(self) -> None:
         """One plan on a dummy state (compiles, allocates), then back to the initial state and seed."""
