@@ -36,6 +36,9 @@ def add_parser(bsub: argparse._SubParsersAction) -> None:
                    help="a node parameter for the run (as dpm-ros up --set), e.g. smppi_controller.samples=512")
     s.add_argument("--ready-timeout", type=positive_float, default=900.0,
                    help="[s wall] start to first odometry (a first start compiles every K of the ladder)")
+    s.add_argument("--precompile", action="store_true",
+                   help="first compile the controller's K ladder into the compile cache without up's 300 s ready "
+                        "limit (a first start on a loaded machine compiles every K and can take longer)")
     s.add_argument("--log-dir", type=Path, default=None, help="node logs (default: a new temporary folder)")
     s.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
     s.set_defaults(func=run_realtime_load)
@@ -73,7 +76,7 @@ def run_realtime_load(args: argparse.Namespace) -> int:
     cfg = LoadConfig(seconds_quiet=args.seconds, seconds_hog=args.seconds, hog_max_seconds=args.hog_max_seconds,
                      laps=args.laps, settle=args.settle, hog_procs=args.hog_procs, controller=args.controller,
                      track=args.track, mu=args.mu, node_params=tuple(args.set), ready_timeout=args.ready_timeout,
-                     log_dir=args.log_dir)
+                     log_dir=args.log_dir, precompile=args.precompile)
     res = run(cfg)
     ready = res.get("controller_ready") or {}
     samples = int(ready["samples"]) if ready.get("samples", "").isdigit() else None

@@ -51,6 +51,7 @@ class LoadConfig:
     mu: float = 0.5
     node_params: tuple[str, ...] = ()  # extra `up --set NODE.PARAM=VALUE`
     ready_timeout: float = 900.0       # [s] up start to the first odometry (the controller compiles first)
+    precompile: bool = False           # compile the K ladder into the cache first (no ready limit)
     log_dir: Path | None = None
 
 
@@ -216,6 +217,31 @@ class Hog:
 
 
 # ---- the run ---------------------------------------------------------------------------------------
+def controller_overrides(node_params: Sequence[str]) -> dict:
+    """The smppi_controller parameters among ``up --set`` items."""
+    from dpm_ros.graph.overrides import parse_set
+
+    return parse_set(list(node_params)).get("smppi_controller", {})
+
+
+def precompile_ladder(overrides: dict) -> float:
+    """Compile every K of the timer-mode controller's ladder into the compile cache (as its node's
+    warm-up does, same settings): ``up`` then loads it within its ready timeout even where a cold
+    compile of several K takes longer (a loaded machine).  Returns the seconds it took."""
+    from dpm_ros.mppi.settings import anytime_policy, build_controller, load_controller_settings
+    from dpm_ros.track import load_track
+
+    v = load_controller_settings(overrides=overrides)
+    t0 = time.monotonic()
+    if not v["compile"]:
+        return 0.0
+    ctl = build_controller(v, load_track(str(v["track"])), compile_now=False)
+    ctl.enable_anytime(anytime_policy(v, 0.08))
+    if not ctl.enable_compile():
+        raise RuntimeError("torch.compile failed: the controller will run eager")
+    return time.monotonic() - t0
+
+
 def up_command(cfg: LoadConfig, log_dir: Path) -> list[str]:
     cmd = [sys.executable, "-m", "dpm_ros.cli.main", "up", "--mode", "realtime", "--controller", cfg.controller,
            "--track", cfg.track, "--mu", f"{cfg.mu:g}", "--duration", "0", "--no-respawn", "--log-dir", str(log_dir)]
@@ -265,6 +291,17 @@ def run_realtime_load(cfg: LoadConfig, progress: bool = True) -> dict:
     log_dir.mkdir(parents=True, exist_ok=True)
     s = Samples()
     marks: dict[str, float] = {}
+    if cfg.precompile:
+        import json
+
+        _say(progress, "realtime-load: compiling the controller's K ladder into the compile cache first ...")
+        code = ("import json, sys; from dpm_ros.experiments.realtime_load import precompile_ladder; "
+                "print('precompiled in %.0f s' % precompile_ladder(json.loads(sys.argv[1])))")
+        r = subprocess.run([sys.executable, "-c", code, json.dumps(controller_overrides(cfg.node_params))], env=env,
+                           stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=cfg.ready_timeout)
+        if r.returncode != 0:
+            raise RuntimeError("precompiling the K ladder failed: " + (r.stderr.strip().splitlines() or ["?"])[-1])
+        _say(progress, "realtime-load: " + r.stdout.strip().splitlines()[-1])
     load = {"before": round(os.getloadavg()[0], 2)}
     up_log = open(log_dir / "up.out", "w")
     up = subprocess.Popen(up_command(cfg, log_dir), env=env, stdout=up_log, stderr=subprocess.STDOUT,

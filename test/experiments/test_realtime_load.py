@@ -80,3 +80,17 @@ def test_bench_realtime_load_command_with_tiny_settings(tmp_path):
     assert res["hog_procs"] == 1 and res["controller_ready"]["k_ladder"] == "32,16,8"
     assert set(res["checks"]) >= {"hog_missed_le_1pct", "hog_no_stale_v_des", "quiet_k_stays_at_samples"}
     assert time.monotonic() - t0 < 600
+
+
+def test_precompile_compiles_the_timer_mode_ladder_with_the_runs_settings(monkeypatch):
+    from dpm_ros.experiments.realtime_load import controller_overrides, precompile_ladder
+    from dpm_ros.mppi.controller import DrivingController
+
+    over = controller_overrides(["smppi_controller.samples=64", "smppi_controller.samples_min=16",
+                                 "smppi_controller.horizon=5", "pi_controller.kp=1.0"])
+    assert over == {"samples": 64, "samples_min": 16, "horizon": 5}
+    seen = []
+    monkeypatch.setattr(DrivingController, "enable_compile", lambda self: seen.append(self.k_ladder()) or True)
+    precompile_ladder(over)
+    assert seen == [(64, 32, 16)]
+    assert precompile_ladder({**over, "compile": False}) == 0.0 and len(seen) == 1
