@@ -47,6 +47,16 @@ def test_a_namespace_scopes_names_clock_and_parameter_files(tmp_path):
         StackSettings(namespace="car 1")
 
 
+def test_up_refuses_a_bad_namespace_and_absolute_names_in_one_line(tmp_path):
+    iface = tmp_path / "abs.yaml"
+    iface.write_text("topics:\n  odom: /sim/odom\n")
+    for extra, why in ((["--namespace", "car 1"], "each part must start with a letter"),
+                       (["--namespace", "car1", "--interface", str(iface)], "every car would share")):
+        out = subprocess.run([sys.executable, "-m", "dpm_ros.cli.main", "up", "--duration", "1",
+                              "--log-dir", str(tmp_path / "logs"), *extra], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and why in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
+
+
 def _up(ns: str, mu: float, tmp_path) -> subprocess.Popen:
     argv = [sys.executable, "-m", "dpm_ros.cli.main", "up", "--namespace", ns.strip("/"), "--mode", "lockstep",
             "--duration", "22", "--mu", str(mu), "--no-respawn", "--log-dir", str(tmp_path / ns.strip("/")),
