@@ -34,13 +34,23 @@ class NetnsUnavailable(RuntimeError):
     """This process cannot make network namespaces (not root, no ``ip``); the message says which."""
 
 
+_probed: dict[int, str | None] = {}
+
+
 def unavailable_reason() -> str | None:
-    """Why namespaces cannot be made here (None: they can)."""
+    """Why namespaces cannot be made here (None: they can).  Root with iproute2 is tried once per
+    process with a throw-away namespace (a container without CAP_SYS_ADMIN refuses it)."""
     if shutil.which("ip") is None:
         return "the `ip` command (iproute2) is not installed"
     if os.geteuid() != 0:
         return "creating network namespaces needs root (this process is not)"
-    return None
+    if os.getpid() not in _probed:
+        name = f"{PREFIX}{os.getpid()}-probe"
+        res = _ip("netns", "add", name, check=False)
+        _probed[os.getpid()] = (None if res.returncode == 0 else
+                                f"`ip netns add` failed: {res.stderr.strip() or res.returncode}")
+        _ip("netns", "delete", name, check=False)
+    return _probed[os.getpid()]
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
