@@ -53,11 +53,34 @@ class _Call(torch.nn.Module):
         return self.fn(*args)
 
 
+def lazy_compile(fn: Callable, options: dict | None = None) -> Callable:
+    """``torch.compile(fn)``, made on the first call: importing dynamo and inductor costs ≈ 2 s of a
+    quiet start (13 s at a load of 12), which a start that only loads packages never needs."""
+    compiled: list[Callable] = []
+
+    def call(*args):
+        if not compiled:
+            import torch._dynamo
+
+            # one graph per (K, first/later step): several controllers in one process (the benchmark,
+            # the experiments' jobs) would pass dynamo's default of 8 and fall back to eager
+            torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
+            compiled.append(torch.compile(fn, dynamic=False, options=options))
+        return compiled[0](*args)
+
+    return call
+
+
 class _Runner:
-    """A loaded package, called without re-reading its pytree specs on every call (AOTICompiledModel does)."""
+    """A loaded package, called without re-reading its pytree specs on every call (AOTICompiledModel does).
+
+    The loader is the one ``torch._inductor.aoti_load_package`` makes, made directly: the Python
+    wrapper imports inductor and dynamo (see :func:`lazy_compile`); a torch whose loader differs
+    raises here, and the step takes the fallback.
+    """
 
     def __init__(self, path: Path) -> None:
-        self.loader = torch._inductor.aoti_load_package(str(path)).loader
+        self.loader = torch._C._aoti.AOTIModelPackageLoader(str(path), "model", False, 1, -1)
         self.out_spec = pytree.treespec_loads(self.loader.get_call_spec()[1])
 
     def __call__(self, *args):
@@ -109,6 +132,9 @@ class AOTStep:
 
     def _compile(self, path: Path, args: tuple) -> None:
         """Export ``fn`` at ``args`` and compile it into ``path`` (written under a temporary name, then renamed)."""
+        import torch._inductor
+        import torch.export
+
         with torch.no_grad():
             ep = torch.export.export(_Call(self.owner, self.fn), args, strict=False)
             self.folder.mkdir(parents=True, exist_ok=True)

@@ -98,16 +98,20 @@ class CompileCache:
         or writes an entry, so a later model in the same process gets its own folder too.  False
         (torch's default cache folder stays) when the folder cannot be made, e.g. a read-only home.
         """
-        import torch._functorch.config as functorch_config
-        import torch._inductor.config as inductor_config
+        import sys
 
         try:
             (self.path / "inductor").mkdir(parents=True, exist_ok=True)
         except OSError:
             return False
         os.environ["TORCHINDUCTOR_CACHE_DIR"] = str(self.path / "inductor")
-        inductor_config.fx_graph_cache = True
-        functorch_config.enable_autograd_cache = True
+        # the configs read these at import; importing them here (inductor, dynamo) would cost a start
+        # that only loads AOT packages seconds, so set them directly only where already imported
+        os.environ["TORCHINDUCTOR_FX_GRAPH_CACHE"] = os.environ["TORCHINDUCTOR_AUTOGRAD_CACHE"] = "1"
+        if "torch._inductor.config" in sys.modules:
+            sys.modules["torch._inductor.config"].fx_graph_cache = True
+        if "torch._functorch.config" in sys.modules:
+            sys.modules["torch._functorch.config"].enable_autograd_cache = True
         return True
 
     def mark_compiled(self, seconds: float) -> None:

@@ -75,8 +75,10 @@ def test_prune_keeps_newest_and_never_foreign_folders(tmp_path):
 
 
 @pytest.mark.long
-def test_controller_compiles_into_the_model_cache(monkeypatch, tmp_path):
-    """enable_compile points inductor at the model's folder before compiling and marks it afterwards."""
+def test_controller_compiles_into_the_model_cache(monkeypatch, tmp_path, caplog):
+    """enable_compile points inductor at the model's folder before compiling and marks it afterwards;
+    an AOT package that fails to build leaves the step to torch.compile (one WARN)."""
+    from dpm_ros import compile_aot
     from dpm_ros.mppi import controller as ctl_mod
     from dpm_ros.mppi.settings import build_controller, load_controller_settings
     from dpm_ros.track import load_track
@@ -90,11 +92,17 @@ def test_controller_compiles_into_the_model_cache(monkeypatch, tmp_path):
 
     v = load_controller_settings(overrides={"samples": 16, "horizon": 5})
     ctl = build_controller(v, load_track(v["track"]), compile_now=False)
+    def no_aot(self, path, args):
+        raise RuntimeError("no AOTInductor here")
+
     monkeypatch.setattr(ctl_mod.torch, "compile", fake_compile)
+    monkeypatch.setattr(compile_aot.AOTStep, "_compile", no_aot)
     cache = ctl.compile_cache()
     assert cache.path.parent == tmp_path and not cache.warm
-    assert ctl.enable_compile()
+    with caplog.at_level("WARNING", logger="dpm_ros"):
+        assert ctl.enable_compile()
     assert seen["dir"] == str(cache.path / "inductor")
+    assert [r.getMessage() for r in caplog.records] == ["AOTInductor step failed (no AOTInductor here); torch.compile for this shape"]
     assert ctl.compile_cache().warm
 
 

@@ -107,7 +107,7 @@ class DrivingController:
         import logging
         import time
 
-        from dpm_ros.compile_aot import AOTStep
+        from dpm_ros.compile_aot import AOTStep, lazy_compile
 
         eager_step = getattr(self.model, "rollout_step", None)
         eager_model = self.smppi.model
@@ -116,16 +116,13 @@ class DrivingController:
         cache = self.compile_cache()
         cache.activate()
         started = time.monotonic()
-        # one compiled graph per (K, T, first/later step): several controllers in one process (the
-        # benchmark, the experiments' jobs) would pass dynamo's default of 8 and fall back to eager
-        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
         try:
             if eager_step is not None:
-                fallback = torch.compile(eager_step, dynamic=False, options=COMPILE_OPTIONS)
-                aot = AOTStep(self.model, eager_step, cache.path / "aot", fallback, options=COMPILE_OPTIONS)
+                aot = AOTStep(self.model, eager_step, cache.path / "aot", lazy_compile(eager_step, COMPILE_OPTIONS),
+                              options=COMPILE_OPTIONS)
                 self.model.rollout_step = aot
             else:
-                self.smppi.model = torch.compile(self.model, dynamic=False, options=COMPILE_OPTIONS)
+                self.smppi.model = lazy_compile(self.model, COMPILE_OPTIONS)
             self.warm_up()
             if eager_step is not None:
                 aot.compile_missing = False   # a new shape later (samples changed) takes torch.compile
