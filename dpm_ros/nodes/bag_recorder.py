@@ -220,6 +220,7 @@ class BagRecorder(Node):
         self.subscribed_ns: dict[str, int] = {}      # [ns, system clock] when each subscription was made
         self.max_write_ns: dict[str, int] = {}       # longest BagWriter.write of one message
         self.max_delay_ns: dict[str, int] = {}       # longest DDS reception -> written (queueing in the node)
+        self.stop_requested_ns = 0                  # [ns, system clock] the stop began (SIGINT seen)
         self.stopped_ns = 0
         self._subs: dict[str, Any] = {}
         self._skipped: dict[str, str] = {}  # topic -> reason, logged once
@@ -363,6 +364,7 @@ class BagRecorder(Node):
         if self._closed:
             return
         self._closed = True
+        self.stop_requested_ns = time.time_ns()
         for t in self._timers:
             t.cancel()
         self._drain_in_flight()
@@ -394,7 +396,7 @@ class BagRecorder(Node):
 
     def stats(self) -> dict[str, Any]:
         """The accounting stored in ``custom_data[STATS_KEY]``: per topic and the stop time [ns]."""
-        return {"stopped_ns": self.stopped_ns, "topics": {t: {
+        return {"stop_requested_ns": self.stop_requested_ns, "stopped_ns": self.stopped_ns, "topics": {t: {
             "received": self.received[t], "written": self.written[t], "lost": self.lost[t],
             "subscribed_ns": self.subscribed_ns[t], "max_write_ms": self.max_write_ns[t] * 1e-6,
             "max_delay_ms": self.max_delay_ns[t] * 1e-6, "sequence": self.sequences[t].to_dict()}

@@ -8,7 +8,7 @@ Per topic, per writer run (:mod:`dpm_ros.bag.sequence`):
 * ``in_bag`` -- messages in the bag; ``gaps`` -- numbers missing inside the bag's runs;
 * ``before`` -- numbers below the bag's first (published before the recorder subscribed);
 * ``after_stop`` -- numbers past the bag's last that the witness saw with a source stamp after the
-  recorder's stop (published when recording was over: not a loss);
+  recorder began to stop (its SIGINT: published when recording was being stopped, not a loss);
 * ``lost`` -- gaps + before + the rest of that tail.
 
 A topic passes when ``lost`` is 0, i.e. ``in_bag + after_stop == published``.
@@ -61,6 +61,7 @@ def account_topic(bag_runs: list[SeqRun], witness_runs: list[SeqRun], tail: list
                   stopped_ns: int) -> dict[str, int]:
     """The counts of the module docstring for one topic (runs matched by order)."""
     published = in_bag = gaps = before = after_stop = late_lost = 0
+    late: list[float | None] = []          # [ms] how long before the stop each lost tail message was published
     n = max(len(bag_runs), len(witness_runs))
     for i in range(n):
         b = bag_runs[i] if i < len(bag_runs) else None
@@ -81,17 +82,22 @@ def account_topic(bag_runs: list[SeqRun], witness_runs: list[SeqRun], tail: list
                     after_stop += 1
                 else:
                     late_lost += 1
+                    if len(late) < 10:
+                        late.append(None if ts is None or not stopped_ns else round((stopped_ns - ts) * 1e-6, 3))
     if not bag_runs and witness_runs:
         before = 0                 # nothing recorded at all: all of it counts as the tail above
-    return {"published": published, "in_bag": in_bag, "gaps": gaps, "before": before,
-            "after_stop": after_stop, "lost": gaps + before + late_lost}
+    out = {"published": published, "in_bag": in_bag, "gaps": gaps, "before": before,
+           "after_stop": after_stop, "lost": gaps + before + late_lost}
+    if late:
+        out["lost_tail_ms_before_stop"] = late
+    return out
 
 
 def account(bag_dir: Path, witness: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """Every topic of the bag (and of the witness): counts, the recorder's own numbers, verdict."""
     bag = bag_sequences(bag_dir)
     stats = recorder_stats(bag_dir)
-    stopped = int(stats.get("stopped_ns", 0))
+    stopped = int(stats.get("stop_requested_ns") or stats.get("stopped_ns", 0))
     rec_topics = stats.get("topics", {})
     witness = witness or {}
     topics: dict[str, Any] = {}
