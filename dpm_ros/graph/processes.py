@@ -139,6 +139,7 @@ class NodeProcess:
         )
         self.pgid = self.popen.pid  # start_new_session: the child leads its own group
         self.stopped = False        # stop()/kill()/stop_all() asked it to end (a supervisor sees no death)
+        self.executable = ""        # the node's executable name (NodeGraph.start sets it)
 
     @property
     def pid(self) -> int:
@@ -202,6 +203,10 @@ class NodeProcess:
         return f"NodeProcess({self.label!r}, pid={self.pid}, rc={self.returncode})"
 
 
+#: executables :meth:`NodeGraph.stop_all` stops after every other node (they record the others)
+LAST_TO_STOP = ("bag_recorder",)
+
+
 class NodeGraph:
     """Starts nodes as processes with one environment; a context manager that stops them all.
 
@@ -233,6 +238,7 @@ class NodeGraph:
             i += 1
             label = f"{base}_{i}"
         proc = NodeProcess(label, argv, self.log_dir / f"{label}.log", {**self.env, **(env or {})}, self.cwd)
+        proc.executable = executable
         self.processes.append(proc)
         return proc
 
@@ -244,24 +250,32 @@ class NodeGraph:
             raise RuntimeError(f"{label} is still running (pid {old.pid})")
         old.wait(0)
         proc = NodeProcess(label, old.argv, old.log_path, old.env, old.cwd, append=True)
+        proc.executable = old.executable
         self.exited.append(old)
         self.processes[i] = proc
         return proc
 
-    def stop_all(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> dict[str, int]:
-        """``sig`` to every running node at once, wait until ``timeout`` s, then SIGKILL the rest."""
-        for p in self.processes:
-            p.stopped = True
-            if p.running():
-                p.send_signal(sig)
-        deadline = time.monotonic() + timeout
-        out = {}
-        for p in self.processes:
-            rc = p.wait(max(0.0, deadline - time.monotonic()))
-            if rc is None:
-                rc = p.kill()
-            out[p.label] = rc
-        return out
+    def stop_all(self, timeout: float = 10.0, sig: int = signal.SIGINT,
+                 last: Iterable[str] = LAST_TO_STOP) -> dict[str, int]:
+        """``sig`` to every running node, wait until ``timeout`` s, then SIGKILL the rest.
+
+        Nodes whose executable is in ``last`` (the recorder) get ``sig`` only once the others have
+        ended: what the simulator publishes on its way out still reaches the bag.  Each phase has its
+        own ``timeout``."""
+        late = [p for p in self.processes if p.executable in set(last)]
+        out: dict[str, int] = {}
+        for phase in ([p for p in self.processes if p not in late], late):
+            for p in phase:
+                p.stopped = True
+                if p.running():
+                    p.send_signal(sig)
+            deadline = time.monotonic() + timeout
+            for p in phase:
+                rc = p.wait(max(0.0, deadline - time.monotonic()))
+                if rc is None:
+                    rc = p.kill()
+                out[p.label] = rc
+        return {p.label: out[p.label] for p in self.processes}
 
     def guard(self, monitor: Any, finishers: Iterable[str] = ("vehicle_simulator",)) -> Any:
         """Make ``monitor``'s waits end at once when a node of this graph dies (not a ``finishers``'

@@ -93,3 +93,28 @@ def test_graph_stops_process_groups(tmp_path, monkeypatch):
     assert rcs == {"stubborn": -signal.SIGKILL, "polite": 0, "polite_2": 0}
     assert not stubborn.running() and not polite.running()
     assert (tmp_path / "polite.log").read_text().strip() == "up"
+
+
+def test_stop_all_stops_the_recorder_after_the_others(tmp_path, monkeypatch):
+    """The recorder gets SIGINT only once every other node has exited (their last messages reach it)."""
+    import dpm_ros.graph.processes as processes
+
+    marker = tmp_path / "sim_exited"
+    codes = {
+        # the "simulator" takes a moment to exit and leaves a mark when it does
+        "vehicle_simulator": "import time, pathlib\nprint('up', flush=True)\ntry:\n    time.sleep(60)\n"
+                             f"except KeyboardInterrupt:\n    time.sleep(0.5)\n    pathlib.Path({str(marker)!r}).touch()",
+        # the "recorder" reports whether the simulator was already gone when its SIGINT came
+        "bag_recorder": "import time, pathlib\nprint('up', flush=True)\ntry:\n    time.sleep(60)\n"
+                        f"except KeyboardInterrupt:\n    print('sim gone' if pathlib.Path({str(marker)!r}).exists() else 'sim running')",
+    }
+    monkeypatch.setattr(processes, "executable_command", lambda executable: [sys.executable, "-c", codes[executable]])
+    with NodeGraph(log_dir=tmp_path) as graph:
+        rec = graph.start("bag_recorder")      # started first: the order of start does not decide
+        graph.start("vehicle_simulator")
+        for p in graph.processes:
+            while "up" not in p.log():
+                assert p.wait(0.05) is None, p.log()
+        rcs = graph.stop_all(timeout=10.0)
+    assert rcs == {"bag_recorder": 0, "vehicle_simulator": 0}
+    assert rec.log().split() == ["up", "sim", "gone"]
