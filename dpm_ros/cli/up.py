@@ -307,8 +307,8 @@ def run(args: argparse.Namespace) -> int:
             if settings.external:
                 print(f"up: waiting for odometry on {iface.topics['odom'].absolute}")
             else:
-                # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder)
-                readers = 2 + ("dpm_estimator" in procs) + bool(settings.record)
+                # the first step waits until every odometry reader is matched (PI, controller, estimator, recorder, --report)
+                readers = 2 + ("dpm_estimator" in procs) + bool(settings.record) + (report is not None)
                 sim = {"mode": cfg.get("mode", "realtime"), "track": settings.track, "max_duration": duration,
                        "wait_for_subscribers": readers, "wait_for_all_outputs": bool(settings.record)}
                 if settings.interface:
