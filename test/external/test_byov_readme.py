@@ -3,9 +3,15 @@
 The ``dpm-ros`` lines between ``<!-- byov:begin -->`` and ``<!-- byov:end -->`` are parsed from the
 README and run as subprocesses (the installed command line, as a user types them), with the
 user's file names replaced by this test's files and shorter durations / fewer epochs: collect on
-two surfaces (the toy at μ 1.0, then 0.5; sim time at 4x) → train on both → calibrate on the dry
-one → drive DPM-R with ``--set`` on the circle (the toy started after "controller ready", sim time
-at 1x) → ``--report``.  Bounded to a few minutes on a 2-core machine.
+two surfaces (the toy at μ 1.0, then 0.5) → train on both → calibrate on the dry one → drive DPM-R
+with ``--set`` on the circle (the toy started after "controller ready") → ``--report``.
+
+The toy runs in its synchronous mode (``time_mode: lockstep``: it steps only once the commands
+answering its last odometry are in; the interface says ``use_sim_time: true``, ``controller_trigger:
+odom``), so the drive and its score do not depend on this machine's load, and ``--duration`` counts
+the toy's seconds.  ``synchronous=False`` is the wall-clock variant (paced sim time, the
+controller on its own timer), kept for ``byov_results.py --realtime``.  Bounded to a few minutes on
+a 2-core machine.
 """
 
 from __future__ import annotations
@@ -43,7 +49,8 @@ def readme_commands() -> list[str]:
     return [" ".join(line.split()) for line in joined.splitlines() if line.strip().startswith("dpm-ros ")]
 
 
-def write_interface(folder: Path) -> Path:
+def write_interface(folder: Path, synchronous: bool = True) -> Path:
+    """The user's interface file for the toy; ``synchronous``: the toy speaks the lockstep protocol."""
     from dpm_ros.paths import config_file
 
     path = folder / "my_sim.yaml"
@@ -51,15 +58,23 @@ def write_interface(folder: Path) -> Path:
         "topics": {"odom": {"name": TOY_TOPICS["odom"], "reliability": "best_effort", "depth": 10},
                    "steering_cmd": TOY_TOPICS["steering"], "v_des": TOY_TOPICS["v_des"]},
         "frames": dict(TOY_FRAMES),
-        "external": {"speed_command": "v_des", "use_sim_time": True, "controller_trigger": "timer",
+        "external": {"speed_command": "v_des", "use_sim_time": True,
+                     "controller_trigger": "odom" if synchronous else "timer",
                      "reset_service": "/toy_simulator/reset", "vehicle": str(config_file("vehicles/example_car.yaml"))}}))
     return path
 
 
-def toy_params(**kw) -> dict:
+#: [s wall] the synchronous toy's wait for an answer before it steps anyway: long enough for an
+#: uncompiled plan on a loaded 2-core machine, so the drive stays independent of the load
+LOCKSTEP_TIMEOUT = 10.0
+
+
+def toy_params(synchronous: bool = True, time_factor: float = 4.0, **kw) -> dict:
+    """The toy's parameters; synchronous: lockstep, ``time_factor`` caps its pace (0 = none)."""
+    mode = {"time_mode": "lockstep", "lockstep_timeout": LOCKSTEP_TIMEOUT} if synchronous else {"time_mode": "sim"}
     return {"odom_topic": TOY_TOPICS["odom"], "steering_topic": TOY_TOPICS["steering"],
             "v_des_topic": TOY_TOPICS["v_des"], "odom_frame": TOY_FRAMES["map"], "base_frame": TOY_FRAMES["base_link"],
-            "odom_reliability": "best_effort", "speed_input": "v_des", "time_mode": "sim", **kw}
+            "odom_reliability": "best_effort", "speed_input": "v_des", "time_factor": time_factor, **mode, **kw}
 
 
 def localize(cmd: str, root: Path, iface: Path, minutes: float = 2.0, duration: float = 50.0, epochs: int = 150,
@@ -87,9 +102,11 @@ def dpm_ros_cmd() -> list[str]:
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "dpm_ros.cli.main"]
 
 
-def run_up_with_toy(argv: list[str], root: Path, graph, start_pose, mu: float = SURFACE_MU["dry"]
-                    ) -> subprocess.CompletedProcess:
-    """``dpm-ros up ...`` in a subprocess; the toy (road μ ``mu``) starts once it says "controller ready"."""
+def run_up_with_toy(argv: list[str], root: Path, graph, start_pose, mu: float = SURFACE_MU["dry"],
+                    synchronous: bool = True, wait_s: float = 900.0) -> subprocess.CompletedProcess:
+    """``dpm-ros up ...`` in a subprocess; the toy (road μ ``mu``) starts once it says "controller ready".
+
+    Synchronous: the toy steps as fast as the graph answers (no pace cap); else sim time at 1x."""
     out = root / "up.out"
     with open(out, "w") as fh:
         proc = subprocess.Popen([*dpm_ros_cmd(), *argv], env=dict(os.environ), stdout=fh, stderr=subprocess.STDOUT,
@@ -101,9 +118,9 @@ def run_up_with_toy(argv: list[str], root: Path, graph, start_pose, mu: float = 
             assert time.monotonic() < deadline, out.read_text()[-3000:]
             time.sleep(0.5)
         x, y, yaw = start_pose
-        toy = graph.start(TOY, label="toy_drive", params=toy_params(time_factor=1.0, mu=mu,
-                                                                    x0=float(x), y0=float(y), yaw0=float(yaw)))
-        proc.wait(timeout=200)
+        toy = graph.start(TOY, label="toy_drive", params=toy_params(
+            synchronous, time_factor=0.0 if synchronous else 1.0, mu=mu, x0=float(x), y0=float(y), yaw0=float(yaw)))
+        proc.wait(timeout=wait_s)
         toy.stop(timeout=10.0)          # the next drive gets a toy of its own (one odometry source)
     finally:
         if proc.poll() is None:
@@ -127,7 +144,7 @@ def byov(tmp_path_factory):
             step = argv[0]
             if step == "collect":
                 surface = argv[argv.index("--surface") + 1]
-                toy = graph.start(TOY, label=f"toy_{surface}", params=toy_params(time_factor=4.0, mu=SURFACE_MU[surface]))
+                toy = graph.start(TOY, label=f"toy_{surface}", params=toy_params(mu=SURFACE_MU[surface]))
                 res = subprocess.run([*dpm_ros_cmd(), *argv], env=dict(os.environ), capture_output=True, text=True,
                                      timeout=600)
                 toy.stop(timeout=10.0)
@@ -178,9 +195,11 @@ def test_drive_is_scored_from_odometry(byov):
     assert rep["run"]["node_params"] == {"smppi_controller": {"samples": 256, "compile": False}}
     assert "SMPPI K=256" in (root / "up_logs" / "smppi_controller.log").read_text()
     assert rep["run"]["external"] is True and rep["track"] == "circle"
-    # ~50 s of driving after the toy starts: the car goes round without leaving the lane
-    assert rep["odometry_messages"] > 300 and rep["duration_s"] > 30.0
+    # --duration 50 counts the synchronous toy's seconds: 50 s of driving, however slow the plans are here
+    assert 49.0 <= rep["duration_s"] <= 56.0 and rep["odometry_messages"] >= 490, rep
+    assert "--duration 50 s of the simulator's clock" in res["up"].stdout
     assert rep["laps"] >= 1.0 and not rep["left_lane"] and rep["time_out_of_lane_s"] == 0.0, rep
     assert rep["mean_speed_mps"] > 4.0 and math.isfinite(rep["tracking_rmse_m"]) and rep["tracking_rmse_m"] < 3.0
-    # how many periods go unanswered depends on this machine's load (seen: 203 of 529 at load 11 on 2 cores)
-    assert isinstance(rep["deadline_misses"], int) and 0 <= rep["deadline_misses"] < rep["odometry_messages"]
+    # lockstep: the toy waits for every answer (its resends are the same period), so no period goes
+    # unanswered — on wall time this depended on the load (seen: 203 of 529 at load 11 on 2 cores)
+    assert rep["deadline_misses"] == 0, rep
