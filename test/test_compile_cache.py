@@ -293,3 +293,23 @@ def test_aot_step_on_cuda(tmp_path):
         got, _ = step(h, None)
         want, _ = m.rollout_step(h, None)
     assert step.compiled and torch.allclose(got, want, rtol=1e-6, atol=1e-7)
+
+
+def test_startup_bench_with_a_filled_cache_reports_next_starts_only(monkeypatch, tmp_path):
+    """--cache-dir already filled: no 'first start' figure, every start counts as a next start."""
+    import argparse
+
+    from dpm_ros.cli import bench_startup
+
+    starts = iter([("hit", 9.0), ("hit", 7.0), ("hit", 8.0)])
+
+    def fake_start(env, model, timeout):
+        cache, ready = next(starts)
+        return {"ready_s": ready, "node_compile_s": 0.2, "compile_from_s": 1.0, "cache": cache}
+
+    monkeypatch.setattr(bench_startup, "start_once", fake_start)
+    args = argparse.Namespace(next_starts=2, model="dpm", timeout=10.0, cache_dir=tmp_path, json=tmp_path / "s.json")
+    assert bench_startup.run_startup(args) == 0
+    res = json.loads((tmp_path / "s.json").read_text())
+    assert res["first_start_s"] is None and res["next_start_s"] == 8.0
+    assert [r["start"] for r in res["runs"]][0] == "start 1 (cache given)"

@@ -4,8 +4,9 @@ Each start is a fresh node process (``python -m dpm_ros.nodes.smppi_controller``
 ``config/smppi_controller.yaml``, the same as ``ros2 run``).  The clock runs from spawning it to its
 log line ``model step compiled: ready after ...`` (the compiled model step is warmed up and the node
 joins the graph).  The first start uses an empty compile cache (a temporary ``DPM_ROS_CACHE_DIR``);
-the next starts reuse it.  Every start gets its own empty ``TMPDIR``, so nothing is found in torch's
-default ``/tmp/torchinductor_<user>``: the second start is what a user sees after a reboot.
+the next starts reuse it (with ``--cache-dir`` an already filled one every start loads: the next
+starts alone).  Every start gets its own empty ``TMPDIR``, so nothing is found in torch's default
+``/tmp/torchinductor_<user>``: the second start is what a user sees after a reboot.
 """
 
 from __future__ import annotations
@@ -112,22 +113,26 @@ def run_startup(args: argparse.Namespace) -> int:
             env.pop("TORCHINDUCTOR_CACHE_DIR", None)
             load = os.getloadavg()[0]
             r = start_once(env, args.model, args.timeout)
-            label = "first start (empty cache)" if i == 0 else f"start {i + 1} (cache from the first)"
+            # a --cache-dir that is already filled: every start loads (the next starts alone, e.g. on a quieter machine)
+            label = (("first start (empty cache)" if r.get("cache") == "miss" else "start 1 (cache given)") if i == 0
+                     else f"start {i + 1} (cache from the first)")
             runs.append({"start": label, "ready_s": r["ready_s"], "node_compile_s": r["node_compile_s"],
                          "import_and_build_s": r.get("compile_from_s"), "cache": r.get("cache"),
                          "load_avg_1min_before": round(load, 2)})
             print(f"startup: {label}: ready after {r['ready_s']:.1f} s (model step {r['node_compile_s']:.1f} s, "
                   f"cache {r.get('cache')}; 1-min load {load:.1f})", flush=True)
-    nxt = [r["ready_s"] for r in runs[1:]]
+    cold = runs[0]["cache"] == "miss"
+    nxt = [r["ready_s"] for r in runs[1 if cold else 0:]]
     res = {
         "what": "smppi_controller start to 'model step compiled: ready' (spawn to ready line), wall seconds",
-        "model": args.model, "first_start_s": runs[0]["ready_s"],
+        "model": args.model, "first_start_s": runs[0]["ready_s"] if cold else None,
         "next_start_s": (round(statistics.median(nxt), 2) if nxt else None), "runs": runs,
         "torch": torch.__version__, "python": platform.python_version(), "cpus": os.cpu_count(),
         "machine": platform.machine(), "command": command_line(), "git": git_commit(),
     }
     if nxt:
-        print(f"startup: first {res['first_start_s']:.1f} s, next (median of {len(nxt)}) {res['next_start_s']:.1f} s")
+        first = f"first {res['first_start_s']:.1f} s, " if cold else ""
+        print(f"startup: {first}next (median of {len(nxt)}) {res['next_start_s']:.1f} s")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(res, indent=1) + "\n")
