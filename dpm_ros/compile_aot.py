@@ -11,8 +11,9 @@ A call's signature is the structure of its arguments (``None`` slots included) a
 shape, strides, dtype and device, plus torch's thread count (inductor bakes it into the CPU
 kernels).  A call with a signature that has no package compiles one when ``compile_missing`` is
 set (the first start's warm-up), else goes to ``fallback`` (the lazily compiled ``torch.compile``
-step); a signature whose export, compile or load fails goes to ``fallback`` for good (one WARN line
-for the first such failure).
+step); a signature whose export, compile or load fails goes to ``fallback`` for good (one WARN
+line for the first such failure).  ``TORCH_COMPILE_DISABLE=1``, torch's own switch, sends every
+call to ``fallback`` (which torch then runs eager).
 """
 
 from __future__ import annotations
@@ -113,6 +114,8 @@ class AOTStep:
         return runner(*args)
 
     def _runner(self, key: Any, args: tuple) -> Callable:
+        if os.environ.get("TORCH_COMPILE_DISABLE") == "1":   # torch's switch (e.g. tests): no compiled step
+            return self.fallback
         path = self.package(key)
         try:
             if not path.is_file():

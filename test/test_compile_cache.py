@@ -198,6 +198,16 @@ def test_aot_step_without_package_or_failing_takes_the_fallback(tmp_path, caplog
     step(h, None)
     assert len(calls) == 2 and not step.compiled and not list(tmp_path.glob("**/*.pt2"))
 
+    def never(path, args):
+        raise AssertionError("compiled although TORCH_COMPILE_DISABLE=1")
+
+    step = AOTStep(m, m.rollout_step, tmp_path / "aot", fallback)
+    step._compile = never
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TORCH_COMPILE_DISABLE", "1")
+        step(h, None)
+    assert len(calls) == 3
+
     def broken(path, args):
         raise RuntimeError("no compiler\nmore")
 
@@ -206,7 +216,7 @@ def test_aot_step_without_package_or_failing_takes_the_fallback(tmp_path, caplog
     with caplog.at_level("WARNING", logger="dpm_ros"):
         out, _ = step(h, None)
         step(h, None)
-    assert torch.equal(out, m.rollout_step(h, None)[0]) and len(calls) == 4
+    assert torch.equal(out, m.rollout_step(h, None)[0]) and len(calls) == 5
     assert [r.getMessage() for r in caplog.records] == ["AOTInductor step failed (no compiler); torch.compile for this shape"]
 
 
@@ -312,4 +322,4 @@ def test_startup_bench_with_a_filled_cache_reports_next_starts_only(monkeypatch,
     assert bench_startup.run_startup(args) == 0
     res = json.loads((tmp_path / "s.json").read_text())
     assert res["first_start_s"] is None and res["next_start_s"] == 8.0
-    assert [r["start"] for r in res["runs"]][0] == "start 1 (cache given)"
+    assert res["runs"][0]["start"] == "start 1 (cache given)"
