@@ -59,7 +59,7 @@ def plot_closed_loop(out_dir: Path, rows: list[dict], path: Path) -> None:
     """ΔCα and v_ref over the first lap at μ 0.4 on the circle, per preset (with/without the remedy)."""
     plt = _plt()
     presets = list(dict.fromkeys(r["preset"] for r in rows))
-    fig, axes = plt.subplots(2, len(presets), figsize=(3.6 * len(presets), 5.5), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(presets), figsize=(3.6 * len(presets), 5.5), sharex=True, sharey="row", squeeze=False)
     for j, p in enumerate(presets):
         for r in rows:
             if r["preset"] != p or r["track"] != "circle" or r["mu"] != 0.4:
