@@ -141,8 +141,10 @@ def write_drive_report(report, settings, cfg: dict, args: argparse.Namespace) ->
 
 #: [s wall] after SIGINT to every node, the last-resort SIGKILL (the recorder may be finalizing a bag)
 STOP_GRACE_S = 30.0
-#: [s wall] for the controller's ready report (torch.compile takes ~35 s on a quiet machine)
-READY_TIMEOUT_S = 300.0
+#: [s wall] for the controller's ready report: a first start compiles its model step (every K of the
+#: realtime ladder: minutes, ~15 on a loaded 2-core machine; a cached start takes seconds).  A node
+#: that dies meanwhile ends the wait at once, so the limit only catches a controller that hangs.
+READY_TIMEOUT_S = 1800.0
 #: the probe's topics: the readiness report and each respawnable node's output (the loop resumed)
 PROBE_TOPICS = ("controller_status", "steering_cmd", "v_des", "pedal_cmd", "cornering_stiffness")
 OUTPUT_OF = {"smppi_controller": "steering_cmd", "pi_controller": "pedal_cmd", "dpm_estimator": "cornering_stiffness"}

@@ -42,6 +42,9 @@ class GraphLoopConfig:
     bag: Path | None = None                            # record everything here
     log_dir: Path | None = None
     startup_timeout: float = 180.0                     # model load (+ torch.compile) included
+    # [s] until the controller answers: a first start compiles its model step (minutes; ~15 on a loaded
+    # 2-core machine); a node that dies meanwhile ends the wait at once (graph.guard), so it may be long
+    ready_timeout: float = 1800.0
     env: dict | None = None                            # the nodes' environment; None: an isolated local domain
                                                        # (parallel experiment runs must not share one)
     mode: str = "lockstep"                             # realtime: the simulator's wall timer, controller trigger
@@ -106,7 +109,7 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
             ctrl_proc = graph.start("smppi_controller", params_files=[config_file("smppi_controller.yaml")],
                                     params=ctrl, **place("smppi_controller"))
             wanted = ["steering_cmd", "v_des", "pedal_cmd"] + (["cornering_stiffness"] if cfg.estimator is not None else [])
-            if not mon.wait_for_publishers(wanted, timeout=cfg.startup_timeout):
+            if not mon.wait_for_publishers(wanted, timeout=max(cfg.startup_timeout, cfg.ready_timeout)):
                 raise GraphLoopError(f"the controller graph did not come up; node logs in {log_dir}")
             if rec is not None and not mon.spin_until(
                     lambda: all(mon.count_subscribers(t) >= 1 for t in ("/vehicle/steering_cmd", "/vehicle/v_des")),
@@ -118,7 +121,7 @@ def run_graph_closed_loop(cfg: GraphLoopConfig, progress: bool = False) -> Close
                                and r.values.get("smppi_controller/ready/ready") == "true"
                                for r in mon.records["controller_status"])
 
-                if not mon.spin_until(ready, cfg.startup_timeout):
+                if not mon.spin_until(ready, max(cfg.startup_timeout, cfg.ready_timeout)):
                     raise GraphLoopError(f"the controller did not report ready; node logs in {log_dir}")
             sim = graph.start("vehicle_simulator", params_files=[config_file("vehicle_simulator.yaml")],
                               params=sim_params, **place("vehicle_simulator"))
