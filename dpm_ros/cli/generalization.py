@@ -36,7 +36,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="data-efficiency subset sizes [min] (default 5,10,20,35,70)")
     p.add_argument("--epochs", type=int, default=None, help="epoch budget for both models (default: the config's)")
     p.add_argument("--config", type=Path, default=None, help="training YAML (default config/training.yaml)")
-    p.add_argument("--mu", type=_floats, default=None, help="friction study's circle μ (default 0.6,0.5,0.45)")
+    p.add_argument("--mu", type=_floats, default=None, help="friction study's circle μ (default 0.6,0.5,0.45); "
+                   "closed-loop-quality: the replayed runs' μ (default 0.5)")
     p.add_argument("--laps", type=int, default=3, help="circle laps per closed-loop run")
     p.add_argument("--samples", type=int, default=None, help="SMPPI K for every controller alike (default: the yaml's)")
     p.add_argument("--replay-steps", type=int, default=300, help="closed-loop-quality: control steps replayed")
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         if args.study == "closed-loop-quality":
             from dpm_ros.experiments.generalization_studies import closed_loop_quality
 
-            rows = closed_loop_quality(ctx, steps=args.replay_steps)
+            rows = closed_loop_quality(ctx, mus=args.mu, steps=args.replay_steps)
         else:
             rows = run_study(args.study, ctx)
         doc = rep.merge_rows(doc, args.study, rows, {"command": command_line(args.argv), "git": git_commit(), "epochs": cfg.train.epochs,

@@ -197,7 +197,7 @@ def _plot_bars(rows, conditions, evals, metric: str, title: str, path: Path) -> 
     ax.set_ylabel(metric)
     ax.set_title(title, fontsize=9)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -303,7 +303,13 @@ def quality_section(doc, out: Path) -> str:
         c = str(r.get("condition", ""))
         if c.startswith("all_"):
             r["condition"] = c.rsplit("_order", 1)[0]
-    conds = sorted({r.get("condition") for r in rows}, key=str)
+    def _order(c):
+        try:
+            return (0, float(str(c)[4:].split("min")[0]))       # all_<minutes>min first, by size
+        except ValueError:
+            return (1, str(c))
+
+    conds = sorted({r.get("condition") for r in rows}, key=_order)
     evals = sorted({r["eval"] for r in rows})
     mets = [("sampled_vy_1s", "vy 1 s"), ("sampled_vy_3s", "vy 3 s"), ("sampled_r_3s", "r 3 s"),
             ("sampled_pos_1s", "pos 1 s [m]"), ("sampled_pos_3s", "pos 3 s [m]")]
@@ -323,14 +329,14 @@ def quality_section(doc, out: Path) -> str:
             f = _stats(rows, eval=e, condition=c, model="ffnn", metric="sampled_pos_3s")[0]
             d = _stats(rows, eval=e, condition=c, model="dpm", metric="sampled_pos_3s")[0]
             if np.isfinite(f) and np.isfinite(d):
-                parts.append(f"{e}, trained on {c}: {_winner(f, d)}")
+                parts.append(f"trained on {c}: {_winner(f, d)}")
     n = max((r.get("rollouts", 0) for r in rows), default=0)
     return ("## 4. Closed-loop model quality\n\nA circle run of the shipped DPM controller is replayed; along it, "
             "the action sequences SMPPI samples at a state (same generator state, noise and clamps) are driven on a "
             f"copy of the true simulator and rolled out by every model from the same history ({n} rollouts per "
             "model and replay).  RMSE after 1 and 3 s (mean ± std over seeds):\n\n" + "\n".join(lines) +
             (f"\n\n![sampled-rollout errors]({bars.name})\n" if bars else "\n") +
-            "\n**Verdict.** Position error after 3 s: " + ("; ".join(parts) if parts else "n/a") + ".\n")
+            "\n**Verdict.** Position error after 3 s on SMPPI's samples: " + ("; ".join(parts) if parts else "n/a") + ".\n")
 
 
 def write_report(out: Path, doc: dict, settings_text: str, notes: str = "") -> Path:

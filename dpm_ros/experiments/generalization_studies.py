@@ -228,7 +228,7 @@ def closed_loop_quality(ctx: StudyContext, mus: list[float] | None = None, steps
         models[f.stem], metas[f.stem] = m, meta
     replay = load_default_model("dpm")[0]
     rows = []
-    for mu in (mus or [0.6, 0.5]):
+    for mu in (mus or [0.5]):
         key = f"replay_mu{mu:g}_steps{steps}_s{samples_per_state}_n{len(files)}"
         cached = ctx.cached_rows("closed-loop-quality", key)
         if cached is None:
