@@ -112,7 +112,9 @@ def run_up_with_toy(argv: list[str], root: Path, graph, start_pose, mu: float = 
         proc = subprocess.Popen([*dpm_ros_cmd(), *argv], env=dict(os.environ), stdout=fh, stderr=subprocess.STDOUT,
                                 text=True, start_new_session=True)
     try:
-        deadline = time.monotonic() + 320
+        from dpm_ros.cli.up import READY_TIMEOUT_S
+
+        deadline = time.monotonic() + READY_TIMEOUT_S + 20   # up's own wait for the compiled controller
         while "smppi_controller ready" not in out.read_text():
             assert proc.poll() is None, out.read_text()[-3000:]
             assert time.monotonic() < deadline, out.read_text()[-3000:]
