@@ -60,8 +60,10 @@ def run_lockstep(tmp_path: Path, profile: Path, duration: float, topics: tuple[s
         # the simulator waits for the controllers; make sure its topics reach us before they start
         assert not {"pedal_cmd", "steering_cmd", "v_des"} & set(topics), "record simulator topics only"
         assert mon.wait_for_publishers(topics, timeout=START_TIMEOUT), sim.log()
-        # every recorded output is matched before the controllers exist, so before t_0 is re-sent
-        assert mon.spin_until(lambda: bool(mon.odom), timeout=START_TIMEOUT), sim.log()  # t_0 resends
+        # a gated start publishes nothing until every reader (this monitor and both controllers) is
+        # matched; then t_0 goes out, so no message of the run can be missed (checked below)
+        mon.spin_until(lambda: bool(mon.odom), timeout=1.0)
+        assert not mon.odom, "the gated simulator published before its gate opened"
         graph.start("pi_controller", params_files=[config("pi_controller.yaml")])
         graph.start("profile_driver", params_files=[config("profile_driver.yaml")],
                     params={"profile": str(profile)})
