@@ -104,7 +104,7 @@ def test_up_external_drives_the_toy_on_its_sim_clock(tmp_path):
                                                        "controller_trigger": "timer"}}))
     up_cfg = tmp_path / "up.yaml"
     up_cfg.write_text(yaml.safe_dump({"controller": "dpm", "track": "flat_ground",
-                                      "controller_params": {"compile": False, "samples": 256, "weight_circle": 0.0}}))
+                                      "controller_params": {"compile": False, "samples": 64, "weight_circle": 0.0}}))
     result = {}
     with GraphMonitor(topics=("odom", "steering_cmd", "v_des", "clock"), interface=load_interface(iface_file)) as mon, \
             NodeGraph(env=ROS_ENV, log_dir=tmp_path / "logs") as graph:
@@ -113,16 +113,18 @@ def test_up_external_drives_the_toy_on_its_sim_clock(tmp_path):
              "--log-dir", str(tmp_path / "up_logs")])))
         up.start()
         assert mon.wait_for_publishers(("steering_cmd", "v_des"), timeout=60.0)
-        graph.start(TOY, label="toy_simulator", params={"time_mode": "sim", "time_factor": 1.0, "speed_input": "v_des",
+        # the toy at half real time: an eager plan at 10 Hz of *sim* time then has 0.2 s of wall time, so
+        # the test checks the sim-clock wiring, not whether this machine is free enough for a realtime plan
+        graph.start(TOY, label="toy_simulator", params={"time_mode": "sim", "time_factor": 0.5, "speed_input": "v_des",
                                                         "wait_for_subscribers": 2})
         assert mon.spin_until(lambda: len(mon.records["odom"]) > 20, 30.0), graph.logs()
         mon.clear()
-        mon.spin_for(3.0)
+        mon.spin_for(6.0)
         odom, cmds, clock = list(mon.records["odom"]), list(mon.records["v_des"]), list(mon.records["clock"])
-        up.join(timeout=60.0)
+        up.join(timeout=90.0)
     assert result.get("rc") == 0, sorted((tmp_path / "up_logs").glob("*.log"))
     sim_s = (clock[-1].t_ns - clock[0].t_ns) * 1e-9
-    assert sim_s > 2.5                                           # the toy ran (real-time rate)
+    assert sim_s > 2.5                                           # the toy ran (half real-time rate)
     assert 0.8 * sim_s * 10 <= len(cmds) <= 1.2 * sim_s * 10 + 2  # 10 commands per second of *sim* time
     moved = math.hypot(odom[-1].x - odom[0].x, odom[-1].y - odom[0].y)
     assert moved > 2.0 and min(r.v_des for r in cmds[5:]) > 0.5    # and they drive the car
