@@ -31,7 +31,10 @@ PYTHON_KEYS = {
     "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support",
 }
 #: imported only behind an extra, never on a node's or the CLI's normal path
-OPTIONAL_IMPORTS = {"pytorch_mppi": "the [bench] extra (dpm-ros bench controller, the peer implementation)"}
+OPTIONAL_IMPORTS = {"pytorch_mppi": "the [bench] extra (dpm-ros bench controller, the peer implementation)",
+                    "psutil": "dpm-ros bench soak's process sampler when present (else /proc)",
+                    "rosbags": "dpm-ros bench recorder's independent-reader check (the [test] extra, test_depend "
+                               "python3-rosbags-pip; a missing reader is reported, not raised)"}
 #: setup.py install_requires -> the package.xml key that provides it on a ROS install
 REQUIREMENT_KEYS = {
     "numpy": "python3-numpy", "numba": "python3-numba", "pyyaml": "python3-yaml", "torch": "python3-torch",
