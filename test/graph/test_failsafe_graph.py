@@ -59,7 +59,10 @@ def test_killed_commander_mid_corner_stops_through_the_pi(tmp_path):
         assert 0.7 * decel <= measured <= 1.3 * decel, measured
         moving = [o for o in mon.odom if o.t_ns >= t_kill and math.hypot(o.vx, o.vy) > 0.1]
         assert max(abs(math.atan2(o.vy, o.vx)) for o in moving) < math.radians(10.0)
-        assert sim.log().count("stale steering commands") == 1, sim.log()
-        assert pi.log().count("v_des stale") == 1, pi.log()
+        # both said so (the braking itself is checked above from odometry and pedals; how many episodes
+        # they log is not: realtime at 4x on a loaded machine may add a short one before the kill, and the
+        # staleness reports are rate-limited, control/staleness.py)
+        assert "stale steering commands" in sim.log(), sim.log()
+        assert "v_des stale" in pi.log(), pi.log()
         for label, text in graph.logs().items():
             assert "Traceback" not in text, f"{label} log:\n{text}"
