@@ -158,9 +158,13 @@ def friction(ctx: StudyContext, low_mu_drive: list | None = None) -> list[dict]:
 
 
 def _total(eps, ctx) -> float:
-    """Minutes of ``eps`` as the data-efficiency study names its largest subset (so its models are reused)."""
-    m = sum(g.episode_minutes(e, ctx.cfg.dataset.dt) for e in eps)
-    return max(ctx.minutes) if ctx.minutes and m <= max(ctx.minutes) + 1e-6 else round(m, 1)
+    """The data-efficiency study's name for the whole campaign (its largest subset, when that holds every
+    episode), so its models are reused; else the minutes of ``eps``."""
+    total = sum(g.episode_minutes(e, ctx.cfg.dataset.dt) for e in eps)
+    if ctx.minutes and total >= max(ctx.minutes) - 1e-6 and \
+            len(g.prefix_minutes(eps, max(ctx.minutes), ctx.cfg.dataset.dt)) == len(eps):
+        return max(ctx.minutes)
+    return round(total, 1)
 
 
 def _low_mu_drive(ctx: StudyContext) -> list:
