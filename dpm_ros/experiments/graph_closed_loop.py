@@ -188,13 +188,10 @@ def join_held(mon, limit: int | None = None):
     """Realtime rows: one per odometry stamp with the commands in effect then (the newest that had
     arrived, by wall time, at this process); the simulator's own outputs share the odometry's stamp."""
     from dpm_ros.experiments.drive_log import DriveLog
+    from dpm_ros.experiments.graph_drive import SIM_OUTPUTS, append_row, records_by_stamp
     from dpm_ros.graph.monitor import unique_by_stamp
 
-    def by_stamp(key):
-        return {r.t_ns: r for r in unique_by_stamp(mon.records[key])}
-
-    act, front, rear = by_stamp("actuators"), by_stamp("front_axle_wrench"), by_stamp("rear_axle_wrench")
-    slip, status = by_stamp("slip_angles"), by_stamp("vehicle_status")
+    sim = {k: records_by_stamp(mon, k) for k in SIM_OUTPUTS}
     cmds = {k: list(mon.records[k]) for k in ("steering_cmd", "v_des", "pedal_cmd")}
     idx = dict.fromkeys(cmds, 0)
     held = {"steering_cmd": 0.0, "v_des": 0.0, "pedal_cmd": (0.0, 0.0)}
@@ -205,16 +202,9 @@ def join_held(mon, limit: int | None = None):
                 r = recs[idx[key]]
                 held[key] = r.steer if key == "steering_cmd" else r.v_des if key == "v_des" else (r.throttle, r.brake)
                 idx[key] += 1
-        ns = o.t_ns
-        if not all(ns in d for d in (act, front, rear, slip, status)):
+        if not all(o.t_ns in d for d in sim.values()):
             continue
-        st = status[ns].values
-        log.append(t=ns * 1e-9, x=o.x, y=o.y, yaw=o.yaw, vx=o.vx, vy=o.vy, r=o.r,
-                   steer_cmd=held["steering_cmd"], v_des=held["v_des"], throttle_cmd=held["pedal_cmd"][0],
-                   brake_cmd=held["pedal_cmd"][1], steer=act[ns].steer, gear=act[ns].gear,
-                   engine_rpm=float(st["engine_rpm"]), fy_front=front[ns].fy, fy_rear=rear[ns].fy,
-                   alpha_front=slip[ns].alpha_front, alpha_rear=slip[ns].alpha_rear,
-                   mu_min=min(float(st[f"mu_{w}"]) for w in ("fl", "fr", "rl", "rr")))
+        append_row(log, o, sim, held["steering_cmd"], held["v_des"], held["pedal_cmd"])
         if limit is not None and len(log) >= limit:
             break
     return log

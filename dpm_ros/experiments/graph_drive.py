@@ -131,28 +131,41 @@ def run_graph_drive(cfg: GraphDriveConfig) -> GraphDriveResult:
     return GraphDriveResult(log=log, wall_s=wall, returncodes=rcs)
 
 
+SIM_OUTPUTS = ("actuators", "front_axle_wrench", "rear_axle_wrench", "slip_angles", "vehicle_status")
+
+
+def records_by_stamp(mon, key: str) -> dict:
+    """``mon``'s records of ``key``, one per stamp."""
+    from dpm_ros.graph.monitor import unique_by_stamp
+
+    return {r.t_ns: r for r in unique_by_stamp(mon.records[key])}
+
+
+def append_row(log: DriveLog, o, sim: dict, steer_cmd: float, v_des: float, pedal: tuple[float, float]) -> None:
+    """One row: odometry ``o``, the simulator's outputs of its stamp (``sim``: SIM_OUTPUTS -> by stamp) and
+    the commands given."""
+    ns = o.t_ns
+    act, front, rear, slip = (sim[k][ns] for k in SIM_OUTPUTS[:4])
+    st = sim["vehicle_status"][ns].values
+    log.append(t=ns * 1e-9, x=o.x, y=o.y, yaw=o.yaw, vx=o.vx, vy=o.vy, r=o.r,
+               steer_cmd=steer_cmd, v_des=v_des, throttle_cmd=pedal[0], brake_cmd=pedal[1],
+               steer=act.steer, gear=act.gear, engine_rpm=float(st["engine_rpm"]), fy_front=front.fy,
+               fy_rear=rear.fy, alpha_front=slip.alpha_front, alpha_rear=slip.alpha_rear,
+               mu_min=min(float(st[f"mu_{w}"]) for w in ("fl", "fr", "rl", "rr")))
+
+
 def join_records(mon, limit: int | None = None) -> DriveLog:
     """One :class:`DriveLog` row per odometry stamp that every other topic answered too."""
     from dpm_ros.graph.monitor import unique_by_stamp
 
-    def by_stamp(key):
-        return {r.t_ns: r for r in unique_by_stamp(mon.records[key])}
-
-    steer, vdes, pedal = by_stamp("steering_cmd"), by_stamp("v_des"), by_stamp("pedal_cmd")
-    act, front, rear = by_stamp("actuators"), by_stamp("front_axle_wrench"), by_stamp("rear_axle_wrench")
-    slip, status = by_stamp("slip_angles"), by_stamp("vehicle_status")
+    steer, vdes, pedal = (records_by_stamp(mon, k) for k in ("steering_cmd", "v_des", "pedal_cmd"))
+    sim = {k: records_by_stamp(mon, k) for k in SIM_OUTPUTS}
     log = DriveLog()
     for o in unique_by_stamp(mon.records["odom"]):
         ns = o.t_ns
-        if not all(ns in d for d in (steer, vdes, pedal, act, front, rear, slip, status)):
+        if not all(ns in d for d in (steer, vdes, pedal, *sim.values())):
             continue
-        st = status[ns].values
-        log.append(t=ns * 1e-9, x=o.x, y=o.y, yaw=o.yaw, vx=o.vx, vy=o.vy, r=o.r,
-                   steer_cmd=steer[ns].steer, v_des=vdes[ns].v_des, throttle_cmd=pedal[ns].throttle,
-                   brake_cmd=pedal[ns].brake, steer=act[ns].steer, gear=act[ns].gear,
-                   engine_rpm=float(st["engine_rpm"]), fy_front=front[ns].fy, fy_rear=rear[ns].fy,
-                   alpha_front=slip[ns].alpha_front, alpha_rear=slip[ns].alpha_rear,
-                   mu_min=min(float(st[f"mu_{w}"]) for w in ("fl", "fr", "rl", "rr")))
+        append_row(log, o, sim, steer[ns].steer, vdes[ns].v_des, (pedal[ns].throttle, pedal[ns].brake))
         if limit is not None and len(log) >= limit:
             break
     return log
