@@ -126,7 +126,11 @@ def top_speed_on(log, mu_min: float) -> float:
 
 def save_run(out_dir: Path, run: Run, res) -> Path:
     """The run's log as CSV (plus ΔCα and v_ref columns) under ``out_dir/runs``."""
-    path = out_dir / "runs" / f"{run.controller}_{run.track}_mu{run.mu}.csv"
+    return save_log(out_dir / "runs" / f"{run.controller}_{run.track}_mu{run.mu}.csv", res)
+
+
+def save_log(path: Path, res) -> Path:
+    """A closed-loop result's log as CSV at ``path``, its ΔCα and v_ref beside it (``<stem>.<key>.csv``)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     res.log.write_csv(path)
     for key in ("delta_c_alpha", "v_ref"):

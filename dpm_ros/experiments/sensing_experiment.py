@@ -194,14 +194,10 @@ def run_row(run: SensingRun, res) -> dict:
 
 def _job(run: SensingRun, out_dir: str) -> dict:
     """One closed-loop run in a worker: drive, save its log, return its row."""
+    from dpm_ros.experiments.control_experiments import save_log
+
     res = drive_dpmr(run)
-    path = Path(out_dir) / "runs" / f"{run.label}.csv"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    res.log.write_csv(path)
-    for key in ("delta_c_alpha", "v_ref"):
-        arr = np.asarray(res.extra.get(key, []), dtype=float)
-        if arr.size == len(res.log):
-            np.savetxt(str(path)[:-4] + f".{key}.csv", arr, fmt="%.6g")
+    save_log(Path(out_dir) / "runs" / f"{run.label}.csv", res)
     return run_row(run, res)
 
 

@@ -51,3 +51,14 @@ def test_realtime_rows_hold_the_newest_command_that_had_arrived():
     same(log.column("steer"), [0.02 * k for k in range(5)])       # the simulator's own, by stamp
     late = join_held(fake_monitor(5, late_steer_at=2))              # command 2 arrives late, after 3
     same(late.column("steer_cmd")[3:], [0.01, 0.03])     # row 3: command 1 still held; row 4: command 3
+
+
+def test_save_log_writes_the_log_and_the_columns_of_its_length(tmp_path):
+    from dpm_ros.experiments.control_experiments import save_log
+
+    log = join_records(fake_monitor(4))
+    res = NS(log=log, extra={"delta_c_alpha": [0.0, 1.0, 2.0, 3.0], "v_ref": [1.0, 2.0]})   # v_ref: wrong length
+    path = save_log(tmp_path / "runs" / "a.csv", res)
+    assert path.read_text().count("\n") == 5                                  # header + 4 rows
+    same(np.loadtxt(tmp_path / "runs" / "a.delta_c_alpha.csv"), [0.0, 1.0, 2.0, 3.0])
+    assert not (tmp_path / "runs" / "a.v_ref.csv").exists()
