@@ -381,7 +381,11 @@ class BagRecorder(Node):
             r, w = self.received[topic], self.written[topic]
             line = f"{topic}: received {r}, written {w}" + (f", {self.lost[topic]} LOST before reception "
                                                              "(sequence gaps)" if self.lost[topic] else "")
-            (log.info if r == w and not self.lost[topic] else log.error)(line + ("" if r == w else f" ({r - w} NOT written)"))
+            # two call sites: rclpy refuses one call site logging at two severities (ValueError)
+            if r == w and not self.lost[topic]:
+                log.info(line)
+            else:
+                log.error(line + ("" if r == w else f" ({r - w} NOT written)"))
         for topic in self.wanted:
             if topic not in self.received:
                 reason = self._skipped.get(topic, "no publisher appeared")

@@ -294,8 +294,9 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
         if node is not None:
             try:
                 node.destroy_node()
-            except Exception:  # noqa: BLE001 - best effort during shutdown
-                pass
+            except Exception as err:  # noqa: BLE001 - the stop goes on, but it is said (one line)
+                sys.stderr.write(f"[{name}] error while stopping: {type(err).__name__}: {err}\n")
+                sys.stderr.flush()
         rclpy.try_shutdown()
         stop.restore()
     return rc
