@@ -132,7 +132,9 @@ def test_stack_drives_one_lap_of_the_circle_on_wall_time(workflow):
             NodeGraph(env=ROS_ENV, log_dir=workflow / "drive_logs") as graph:
         procs = start_stack(graph, settings)
         assert "pi_controller" not in procs            # the toy takes v_des itself
-        assert mon.wait_for_publishers(("steering_cmd", "v_des"), timeout=120.0), graph.logs()
+        # a new model: the controller compiles its AOT packages first (every K of the timer mode's ladder,
+        # minutes on a fresh machine; it publishes once ready)
+        assert mon.wait_for_publishers(("steering_cmd", "v_des"), timeout=900.0), graph.logs()
         sx, sy, syaw = track.start_pose
         graph.start(TOY, label="toy_simulator", params=toy_params(time_mode="wall", mu=1.0, x0=float(sx),
                                                                   y0=float(sy), yaw0=float(syaw)))
