@@ -225,6 +225,27 @@ def run_node(node_cls: Callable[[], Any], args: Sequence[str] | None = None, *, 
     return rc
 
 
+#: [s] at the stop, how long a node waits for its reliable subscribers to acknowledge what it published
+ACK_WAIT_S = 0.3
+
+
+def _deliver_last_messages(node: Any) -> None:
+    """Wait (at most ``ACK_WAIT_S`` in all) until every reliable subscriber acknowledged this node's
+    last messages: destroying a publisher drops what is still in flight, so a recorder missed the
+    last step a node published just before its stop.  Best-effort publishers return at once."""
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + ACK_WAIT_S
+    try:
+        for pub in list(node.publishers):
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+    except Exception:  # noqa: BLE001 - a context already shut down: nothing more can be delivered
+        return
+
+
 def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: str,
               prepare: Callable[[], None] | None, hard_stop_s: float | None) -> int:
     import rclpy
@@ -292,6 +313,7 @@ def _run_node(node_cls: Callable[[], Any], args: Sequence[str] | None, usage: st
         rc = 0
     finally:
         if node is not None:
+            _deliver_last_messages(node)
             try:
                 node.destroy_node()
             except Exception as err:  # noqa: BLE001 - the stop goes on, but it is said (one line)
