@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from dpm_ros.experiments.closed_loop import run_closed_loop
 from dpm_ros.experiments.graph_closed_loop import GraphLoopConfig, run_graph_closed_loop
@@ -14,12 +13,7 @@ from dpm_ros.mppi.settings import build_controller, load_controller_settings
 from dpm_ros.track import load_track
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_ffnn_smppi_drives_a_lap_of_the_circle():

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from dpm_ros.data.episodes import Episode
 from dpm_ros.experiments import generalization as g
@@ -19,12 +18,7 @@ from dpm_ros.vehicle.chassis import load_chassis
 ROW_KEYS = {"experiment", "model", "seed", "data_minutes", "train_mu", "eval", "metric", "value"}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _fake(name: str, maneuver: str, mu: float, n: int = 750) -> Episode:
