@@ -286,6 +286,7 @@ def run(args: argparse.Namespace) -> int:
     with environment(env), GraphMonitor(topics=PROBE_TOPICS + (("odom",) if sim_clock else ()),
                                         interface=iface, namespace=settings.namespace) as probe, \
             NodeGraph(env=env, log_dir=args.log_dir) as graph, report_recorder(args, iface) as report:
+        probe.guard = graph.check_stopped     # a stop signal whose raise a C++ frame lost still stops
         try:
             procs = start_stack(graph, settings)
             print("up: started " + ", ".join(f"{p.label} (pid {p.pid})" for p in graph.processes))
@@ -333,6 +334,14 @@ def run(args: argparse.Namespace) -> int:
                 print(f"up: {why}; stopping the graph")
         except GraphStopped as stop:
             print(f"up: {stop} received; stopping every node (SIGINT, SIGKILL after {STOP_GRACE_S:g} s)")
+        except Exception as err:
+            stop = graph.stop_received()
+            if stop is None:
+                raise
+            # the signal's raise landed in a C++ call, which turned it into this error: still the stop
+            print(f"up: {stop} received (it interrupted: {type(err).__name__}: {err}); stopping every node "
+                  f"(SIGINT, SIGKILL after {STOP_GRACE_S:g} s)")
+        probe.guard = None
         rcs = graph.stop_all(timeout=STOP_GRACE_S)
     print("up: exit codes " + ", ".join(f"{k} {v} ({describe_exit(v)})" for k, v in rcs.items()))
     if report is not None:

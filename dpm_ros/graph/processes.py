@@ -301,6 +301,15 @@ class NodeGraph:
         self._signals = StopSignals().install()
         return self
 
+    def stop_received(self):
+        """The stop signal this block received (a GraphStopped), or None."""
+        return self._signals.stop() if self._signals is not None else None
+
+    def check_stopped(self) -> None:
+        """Raise GraphStopped if a stop signal was received in this block (for spin loops' guards)."""
+        if self._signals is not None:
+            self._signals.check()
+
     def __exit__(self, *exc: object) -> None:
         try:
             self.stop_all()

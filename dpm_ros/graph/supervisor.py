@@ -38,7 +38,11 @@ class StopSignals:
     only counted), also when the process was started with SIGINT ignored (``cmd &`` in a script).
     A SIGHUP that is ignored at start stays ignored: that is what ``nohup`` asks for.
 
-    Installed only on the main thread (elsewhere Python cannot install handlers: a no-op)."""
+    Installed only on the main thread (elsewhere Python cannot install handlers: a no-op).
+
+    The raise can land inside a C++ call (rclpy's pybind11 turns it into an unrelated RuntimeError,
+    or a callback swallows it), so loops also call :meth:`check` and runners ask :meth:`stop` after
+    any exception: once a signal was received, the stop is what happened."""
 
     def __init__(self) -> None:
         self.received: list[int] = []
@@ -48,6 +52,17 @@ class StopSignals:
         self.received.append(signum)
         if len(self.received) == 1:
             raise GraphStopped(signum)
+
+    def stop(self) -> GraphStopped | None:
+        """The first stop signal received, as the exception it raised; None before any."""
+        return GraphStopped(self.received[0]) if self.received else None
+
+    def check(self) -> None:
+        """Raise :class:`GraphStopped` again if a stop signal was received (its first raise may have
+        been lost in a C++ frame)."""
+        stop = self.stop()
+        if stop is not None:
+            raise stop
 
     def install(self) -> StopSignals:
         if threading.current_thread() is not threading.main_thread():
@@ -202,7 +217,11 @@ class DeathWatch:
         self.supervisor = Supervisor(graph, RespawnPolicy(nodes=()), say=lambda _m: None, finishers=finishers)
 
     def check(self) -> None:
-        """Raise :class:`NodeDied` when a node (other than a finisher's clean exit) has ended."""
+        """Raise :class:`NodeDied` when a node (other than a finisher's clean exit) has ended, and
+        GraphStopped again when a stop signal was received."""
+        check_stopped = getattr(self.supervisor.graph, "check_stopped", None)
+        if check_stopped is not None:
+            check_stopped()
         why = self.supervisor.poll()
         if why is None:
             return

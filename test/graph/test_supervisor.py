@@ -103,6 +103,34 @@ def test_stop_signals_raise_once_even_when_sigint_was_ignored():
         signal.signal(signal.SIGHUP, saved_hup)
 
 
+def test_a_stop_signal_whose_raise_was_lost_still_stops():
+    """rclpy's pybind11 turns a raise inside its C++ call into an unrelated RuntimeError ('Unable to
+    convert call argument'): the received signal is still the stop, and ``check`` raises it again."""
+    from dpm_ros.graph.supervisor import DeathWatch
+
+    stops = StopSignals().install()
+    try:
+        assert stops.stop() is None
+        stops.check()                                              # nothing received: no raise
+        try:                                                       # as a C++ frame converting the raise
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(1.0)
+            except BaseException as err:
+                raise RuntimeError("Unable to convert call argument '0' to Python object") from err
+        except RuntimeError:
+            pass
+        assert isinstance(stops.stop(), GraphStopped) and stops.stop().signum == signal.SIGTERM
+        with pytest.raises(GraphStopped):
+            stops.check()
+        graph = FakeGraph(FakeProc("pi_controller", 1))
+        graph.check_stopped = stops.check
+        with pytest.raises(GraphStopped):                          # the graph runners' spin guard
+            DeathWatch(graph).check()
+    finally:
+        stops.restore()
+
+
 def test_stop_signals_leave_an_ignored_sighup_alone():
     """``nohup dpm-ros up &``: hanging up the terminal must not stop the graph."""
     saved = signal.signal(signal.SIGHUP, signal.SIG_IGN)
