@@ -77,6 +77,26 @@ def filter_episodes(episodes: list[Episode], mu_min: float | None = None,
     return out
 
 
+def speed_capped(episodes: list[Episode], v_max: float, min_s: float = 10.0, dt: float = 0.1) -> list[Episode]:
+    """Each episode cut into its contiguous stretches with vx ≤ ``v_max`` of at least ``min_s`` seconds.
+
+    Why: the campaign's random maneuver also reaches 40 km/h and slides, so dropping the high-speed
+    and slide maneuvers alone would not hold the fast part of the state space out of training.  A
+    stretch is named ``<episode>@<first row>`` (a stable key for the trained-model cache) and keeps
+    the episode's meta; ground-truth channels are cut alike.
+    """
+    out = []
+    n_min = max(2, int(round(min_s / dt)))
+    for ep in episodes:
+        ok = np.concatenate([[False], ep.state[:, 0] <= v_max + 1e-9, [False]])
+        edges = np.flatnonzero(np.diff(ok.astype(np.int8)))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a >= n_min:
+                out.append(Episode(f"{ep.name}@{a}", ep.t_ns[a:b], ep.state[a:b], ep.action[a:b],
+                                   {k: v[a:b] for k, v in ep.truth.items()}, {**ep.meta, "v_cap": float(v_max)}))
+    return out
+
+
 def mu_label(episodes: list[Episode]) -> str:
     mus = sorted({float(e.meta["mu"]) for e in episodes if e.meta.get("mu") is not None})
     return f"{mus[0]:g}-{mus[-1]:g}" if mus else "n/a"
@@ -96,7 +116,7 @@ class TrainSpec:
 
     @property
     def key(self) -> str:
-        safe = self.condition.replace(">=", "ge").replace("/", "_").replace(" ", "")
+        safe = self.condition.replace(">=", "ge").replace("<=", "le").replace("/", "_").replace(" ", "")
         return f"{safe}_{self.kind}_seed{self.seed}"
 
 

@@ -261,7 +261,7 @@ def extrapolation_section(doc, out: Path, study: str) -> str:
     rows = _rows(doc, study)
     if not rows:
         return ""
-    restricted = {"friction": "mu>=0.7", "speed": "no_high_speed_slide"}[study]
+    restricted = {"friction": "mu>=0.7", "speed": "v<=30kmh_no_high_speed_slide"}[study]
     full = sorted({r.get("condition") for r in rows if str(r.get("condition", "")).startswith("all_")})
     fulls = sorted({c.rsplit("_order", 1)[0] for c in full})
     # one "full" label over its per-seed orders
@@ -275,11 +275,11 @@ def extrapolation_section(doc, out: Path, study: str) -> str:
             ("open_loop_3s_r", "3 s r"), ("latent_fy_rear_nrmse", "Fy,r nRMSE")]
     table = _eval_table(rows, conditions, evals, mets)
     title = {"friction": "2. Friction extrapolation (trained on μ ≥ 0.7)",
-             "speed": "3. Speed / excitation extrapolation (trained without high-speed and slide maneuvers)"}[study]
+             "speed": "3. Speed / excitation extrapolation (trained without high-speed and slide maneuvers, vx ≤ 30 km/h)"}[study]
     bars = _plot_bars(rows, conditions, evals, "rmse_vy", f"{title}: one-step vy RMSE", out / f"{study}_bars.png")
     cl_table, _ = _closed_loop_table(rows, restricted)
     laps = _plot_laps(rows, restricted, out / f"{study}_closed_loop_laps.png", f"circle, models trained on {restricted}")
-    label = {"friction": "μ ≥ 0.7 only", "speed": "zig-zag and random maneuvers only"}[study]
+    label = {"friction": "μ ≥ 0.7 only", "speed": "zig-zag and random maneuvers cut to vx ≤ 30 km/h"}[study]
     verdict = _restricted_verdict(rows, restricted, fulls[0] if fulls else None,
                                   [e for e in evals if e != "validation"], label)
     seeds = sorted({r["seed"] for r in rows if r["seed"] is not None})

@@ -4,8 +4,8 @@
   every seed; validation one-step RMSE, open-loop 1–3 s errors, latent-force nRMSE.
 * ``friction``: trained on μ ≥ 0.7 only (and, as the reference, on all of it); scored on the
   validation drive by corner μ and on a held-out drive at μ 0.4–0.6; circle in closed loop.
-* ``speed``: trained without the high-speed and slide maneuvers; scored on those maneuvers'
-  campaign episodes and on the validation drive; circle in closed loop on dry road and at μ 0.5.
+* ``speed``: trained without the high-speed and slide maneuvers and at vx ≤ 30 km/h; scored on those
+  maneuvers' campaign episodes and above 30 km/h; circle in closed loop on dry road (40 km/h) and at μ 0.5.
 * ``closed-loop-quality``: every model the other studies trained, on the action sequences SMPPI
   samples along a replayed circle run, against the true simulator from the same states.
 
@@ -194,19 +194,38 @@ def _cached_drive(path: Path, make) -> list:
 
 # ---------------------------------------------------------------- 3. speed / excitation extrapolation
 SPEED_HELD_OUT = ("high_speed", "slide")
+SPEED_KEPT = ("zigzag", "random")
+SPEED_CAP = 30.0 / 3.6            # m/s: training keeps vx ≤ 30 km/h; 40 km/h is the campaign's top speed
+SPEED_CONDITION = "v<=30kmh_no_high_speed_slide"
 
 
-def speed(ctx: StudyContext) -> list[dict]:
+def speed_sets(ctx: StudyContext) -> list[g.EvalSet]:
+    """Where the speed-restricted models are scored: the held-out maneuvers and everything above 30 km/h."""
     sets = validation_sets(ctx)
+    w = g.windows_of(ctx.validation_episodes, ctx.cfg.dataset)
+    fast = w.history[:, 0, 0] > SPEED_CAP
+    if fast.any():
+        sets.append(g.EvalSet("validation_v>30kmh", w, fast))
     for man in SPEED_HELD_OUT:
         held = [e for e in ctx.train_episodes if e.meta.get("maneuver") == man]
         if held:
-            sets.append(g.EvalSet(f"campaign_{man}", g.windows_of(held, ctx.cfg.dataset)))
-    kept = [m for m in ("zigzag", "random")]
-    low = g.filter_episodes(ctx.train_episodes, maneuvers=kept)
+            wh = g.windows_of(held, ctx.cfg.dataset)
+            sets.append(g.EvalSet(f"campaign_{man}", wh))
+            if man == "high_speed" and (wh.history[:, 0, 0] > SPEED_CAP).any():
+                sets.append(g.EvalSet("campaign_high_speed_v>30kmh", wh, wh.history[:, 0, 0] > SPEED_CAP))
+    return sets
+
+
+def speed(ctx: StudyContext) -> list[dict]:
+    """Trained on zig-zag and random episodes cut to vx ≤ 30 km/h (the random maneuver reaches 40 km/h
+    and slides too, so dropping maneuvers alone would not hold the fast states out); scored at
+    > 30 km/h and on the held-out maneuvers; circle at μ 1 (v_ref 40 km/h) and μ 0.5."""
+    sets = speed_sets(ctx)
+    low = g.speed_capped(g.filter_episodes(ctx.train_episodes, maneuvers=list(SPEED_KEPT)), SPEED_CAP,
+                         dt=ctx.cfg.dataset.dt)
     rows = []
     for seed in _bar(list(ctx.seeds), "speed", ctx.progress):
-        r, trained = _train_and_eval(ctx, "speed", "no_high_speed_slide", g.nested_order(low, seed), seed, sets)
+        r, trained = _train_and_eval(ctx, "speed", SPEED_CONDITION, g.nested_order(low, seed), seed, sets)
         rows += r
         full = g.nested_order(ctx.train_episodes, seed)
         r, _ = _train_and_eval(ctx, "speed", f"all_{_total(full, ctx):g}min_order{seed}", full, seed, sets)

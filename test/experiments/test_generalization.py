@@ -107,3 +107,20 @@ def test_cli_report_only_rebuilds_readme(tmp_path: Path):
     assert main(["generalization", "--study", "data-efficiency", "--out", str(tmp_path), "--report-only"]) == 0
     text = (tmp_path / "README.md").read_text()
     assert "the DPM is lower at no size" in text                                    # FF-NN wins here, said so
+
+
+def test_speed_capped_keeps_only_slow_stretches():
+    """The speed study's training set: contiguous stretches with vx ≤ the cap, long enough, truth cut alike."""
+    n = 400
+    vx = np.full(n, 5.0)
+    vx[100:150] = 11.0                      # a fast stretch splits the episode
+    vx[300:305] = 11.0                      # leaves 305..400 (9.5 s), shorter than min_s
+    state = np.stack([vx, np.zeros(n), np.zeros(n)], axis=1)
+    ep = Episode("e", np.arange(n, dtype=np.int64) * 100_000_000, state, np.zeros((n, 2)),
+                 truth={"mu_min": np.arange(n, dtype=float)}, meta={"maneuver": "random", "mu": 0.5})
+    cut = g.speed_capped([ep], 30 / 3.6, min_s=10.0)
+    assert [c.name for c in cut] == ["e@0", "e@150"]                              # 305..400 is 9.5 s: dropped
+    assert [len(c) for c in cut] == [100, 150]
+    assert all(c.state[:, 0].max() <= 30 / 3.6 for c in cut)
+    assert cut[1].truth["mu_min"][0] == 150 and cut[1].meta["maneuver"] == "random"
+    assert g.specs_for("v<=30kmh_x", cut, 0)[0].key == "vle30kmh_x_ffnn_seed0"
