@@ -37,6 +37,12 @@ def add_parser(bsub: argparse._SubParsersAction) -> None:
     s.add_argument("--json", type=Path, default=None, help="write the result here")
     s.add_argument("--plot", type=Path, default=None, help="PNG of RSS and cycle time (default: next to --json)")
     s.set_defaults(func=run_soak)
+    p = bsub.add_parser("soak-plot", help="re-plot soak results (JSON) side by side: RSS, cycle p50/p99, load",
+                        description="One column per soak JSON (bench soak --json): every node's RSS, the "
+                        "controller's cycle p50/p99 per sample period and the machine's load average.")
+    p.add_argument("json", type=Path, nargs="+", help="soak results written by bench soak --json")
+    p.add_argument("--out", type=Path, required=True, help="the PNG")
+    p.set_defaults(func=run_soak_plot)
     r = bsub.add_parser("recorder", help="bag_recorder throughput: 10 topics at 100 Hz + 1 at 1 kHz, loss, CPU, "
                         "write latency, the rate where it breaks", description=__doc__,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -92,3 +98,21 @@ def run_recorder(args: argparse.Namespace) -> int:
         print(line)
     _write(res, args.json)
     return 0 if res["pass"] else 1
+
+
+def run_soak_plot(args: argparse.Namespace) -> int:
+    from dpm_ros.soak.plots import plot_soaks
+
+    results = []
+    for path in args.json:
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError) as err:
+            print(f"bench soak-plot: cannot read {path} ({type(err).__name__}: {err})")
+            return 2
+        if not isinstance(doc, dict) or not {"samples", "config", "windows", "pass"} <= set(doc):
+            print(f"bench soak-plot: {path} is not a soak result (bench soak --json)")
+            return 2
+        results.append(doc)
+    print(f"bench: wrote {plot_soaks(results, args.out)}")
+    return 0

@@ -73,3 +73,24 @@ def machine() -> dict[str, object]:
     except OSError:
         load = []
     return {"cpus": os.cpu_count(), "load_avg_1_5_15": load}
+
+
+def cpu_times() -> tuple[float, float] | None:
+    """(busy, total) jiffies of all CPUs since boot, from ``/proc/stat``; None where unreadable."""
+    try:
+        with open("/proc/stat") as f:
+            vals = [float(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    if len(vals) < 4:
+        return None
+    idle = vals[3] + (vals[4] if len(vals) > 4 else 0.0)          # idle + iowait
+    total = sum(vals[:8])                                          # guest time is already in user
+    return total - idle, total
+
+
+def busy_pct(a: tuple[float, float] | None, b: tuple[float, float] | None) -> float | None:
+    """The machine's CPU busy share between two :func:`cpu_times` readings, in % of all CPUs."""
+    if a is None or b is None or b[1] <= a[1]:
+        return None
+    return round(100.0 * (b[0] - a[0]) / (b[1] - a[1]), 1)

@@ -96,6 +96,7 @@ def run_once(mult: float, seconds: float, cfg: BenchConfig, folder: Path, env: d
                     break
                 time.sleep(0.05)
             a = procstat.sample(rec.pid)
+            load_start, cpu_a = procstat.machine()["load_avg_1_5_15"], procstat.cpu_times()
             peak_rss = a.rss_mb if a else 0.0
             while pub.poll() is None:
                 time.sleep(0.5)
@@ -105,6 +106,7 @@ def run_once(mult: float, seconds: float, cfg: BenchConfig, folder: Path, env: d
                     if a is not None and s.wall - a.wall <= seconds + 0.5:
                         b = s
             pub_rc = pub.wait()
+            load_end, cpu_b = procstat.machine()["load_avg_1_5_15"], procstat.cpu_times()
         finally:
             if pub.poll() is None:
                 os.killpg(pub.pid, signal.SIGKILL)
@@ -144,7 +146,10 @@ def run_once(mult: float, seconds: float, cfg: BenchConfig, folder: Path, env: d
             "max_write_ms": round(max((t["max_write_ms"] or 0.0) for t in topics.values()), 3),
             "max_delay_ms": round(max_delay, 3), "publisher_kept_rate": kept,
             "publisher_max_late_s": published["max_late_s"], "publisher_all_acked": published["all_acked"],
-            "lags": max_delay > LAG_LIMIT_MS, "bag": str(bag)}
+            "lags": max_delay > LAG_LIMIT_MS, "bag": str(bag),
+            # the machine during this run (the other work on it competes with publisher and recorder)
+            "load_avg_1_5_15_start": load_start, "load_avg_1_5_15_end": load_end,
+            "machine_busy_pct": procstat.busy_pct(cpu_a, cpu_b)}
 
 
 def _publisher_matched(folder: Path) -> bool:
@@ -234,7 +239,8 @@ def summary_lines(res: dict[str, Any]) -> list[str]:
     for r in res["runs"][1:]:
         lines.append(f"  x{r['multiplier']:g}: {r['msgs_per_s']:.0f} msg/s, lost {r['lost']}, CPU "
                      f"{r['recorder_cpu_pct']} %, max delay {r['max_delay_ms']} ms, publisher kept rate "
-                     f"{r['publisher_kept_rate']}")
+                     f"{r['publisher_kept_rate']}; machine busy {r.get('machine_busy_pct')} %, load "
+                     f"{r.get('load_avg_1_5_15_end')}")
     lim = res["limit"]
     lines.append(f"  limit: {'x' + format(lim['multiplier'], 'g') + ' (' + lim['why'] + ')' if lim['multiplier'] else lim['why']}")
     return lines

@@ -169,6 +169,7 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
         last: dict[str, tuple[int, procstat.ProcSample]] = {}
         samples: list[dict[str, Any]] = []
         n_cycles = 0
+        cpu_prev = procstat.cpu_times()      # the machine's CPU busy share over each sample interval
         early_exit = None
         bar = tqdm(total=int(duration), desc=f"soak {cfg.mode}", disable=not progress,
                    bar_format="{desc}: {n}/{total} s {bar} {elapsed}")
@@ -179,8 +180,11 @@ def run_soak(cfg: SoakConfig, folder: Path, *, progress: bool = True) -> dict[st
                 pids = {"up": up.proc.pid, **{k: v[-1] for k, v in node_pids(up.text()).items()}}
                 cyc = witness.cycles_since(n_cycles)
                 n_cycles += len(cyc)
+                cpu_now = procstat.cpu_times()
                 samples.append({"t_s": round(now, 2), "wall_ns": time.time_ns(), "nodes": _sample_nodes(pids, last),
-                                **_cycle_stats(cyc)})
+                                **_cycle_stats(cyc), **procstat.machine(),
+                                "machine_busy_pct": procstat.busy_pct(cpu_prev, cpu_now)})
+                cpu_prev = cpu_now
                 next_t += cfg.sample_s
             if now >= duration:
                 break

@@ -53,3 +53,16 @@ def test_cpu_share_of_a_busy_child() -> None:
     finally:
         p.kill()
         p.wait()
+
+
+def test_machine_busy_share_between_two_readings() -> None:
+    a, b = procstat.cpu_times(), None
+    t = time.time()
+    while time.time() - t < 0.3:        # keep one CPU busy between the readings
+        pass
+    b = procstat.cpu_times()
+    assert a is not None and b is not None and b[1] > a[1]
+    busy = procstat.busy_pct(a, b)
+    assert busy is not None and 0.0 < busy <= 100.0
+    assert procstat.busy_pct(b, a) is None and procstat.busy_pct(None, b) is None
+    assert procstat.busy_pct((10.0, 100.0), (60.0, 200.0)) == 50.0
