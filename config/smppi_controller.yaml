@@ -11,6 +11,7 @@ smppi_controller:
     risk_w1: 1.0                  # w1 of v_ref = v_max − w1·log(w2·ΔCα + w3) [m/s] (one value for every μ)
     risk_w2: 0.001                # w2 of the risk law [rad/N]
     risk_w3: 1.0                  # w3 of the risk law
+    risk_floor: 0.0               # DPM-R noise floor [N/rad]: ΔCα below it counts as no risk; 0 = off (the paper's law; results/sensing)
     risk_v_ref_rise: 0.2          # DPM-R: v_ref climbs back at most this fast (falls at once) [m/s²]
     fallback_decel: 3.0           # [m/s²] non-finite odometry / none for odom_timeout: steering held, v_des falls this fast
     track: circle                 # track of the cost map (config/tracks name or YAML path)

@@ -30,6 +30,7 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "risk_w1": (_R.w1, "w1 of v_ref = v_max − w1·log(w2·ΔCα + w3)", "m/s"),
     "risk_w2": (_R.w2, "w2 of the risk law", "rad/N"),
     "risk_w3": (_R.w3, "w3 of the risk law", ""),
+    "risk_floor": (_R.floor, "DPM-R noise floor: ΔCα below it counts as no risk (0 = off, the paper's law)", "N/rad"),
     "risk_v_ref_rise": (0.2, "DPM-R: v_ref climbs back at most this fast (falls at once)", "m/s²"),
     "fallback_decel": (3.0, "non-finite odometry, or none for odom_timeout (timer): steering held, v_des falls "
                        "this fast (the safe stop through the PI)", "m/s²"),
@@ -135,7 +136,7 @@ def anytime_policy(v: dict[str, Any], deadline_s: float):
 
 def risk_law(v: dict[str, Any]) -> RiskSpeedLaw:
     return RiskSpeedLaw(v_max=float(v["v_ref"]), v_min=float(v["risk_v_min"]), w1=float(v["risk_w1"]),
-                        w2=float(v["risk_w2"]), w3=float(v["risk_w3"]))
+                        w2=float(v["risk_w2"]), w3=float(v["risk_w3"]), floor=float(v["risk_floor"]))
 
 
 def build_costs(v: dict[str, Any], track, device: str = "cpu", cost_map=None):
