@@ -174,7 +174,8 @@ def _closed_loop_table(rows, condition: str) -> tuple[str, list[float]]:
     return "\n".join(lines), mus
 
 
-def _plot_bars(rows, conditions, evals, metric: str, title: str, path: Path) -> Path | None:
+def _plot_bars(rows, conditions, evals, metric, title: str, path: Path) -> Path | None:
+    """Grouped bars (mean ± std over seeds) per eval set and training condition; one panel per metric."""
     try:
         import matplotlib
 
@@ -182,22 +183,25 @@ def _plot_bars(rows, conditions, evals, metric: str, title: str, path: Path) -> 
         import matplotlib.pyplot as plt
     except ImportError:
         return None
+    metrics = [metric] if isinstance(metric, str) else list(metric)
     groups = [(c, k) for c in conditions for k in MODELS]
-    colors = {"ffnn": ("tab:orange", "#f7c89b"), "dpm": ("tab:blue", "#a6c8e8")}
-    fig, ax = plt.subplots(figsize=(max(6, 1.4 * len(evals)), 3.8))
+    colors = {"ffnn": ("tab:orange", "#f7c89b", "#a0522d", "#ffe4c4"),
+              "dpm": ("tab:blue", "#a6c8e8", "#1f3b73", "#d6e6f5")}
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(max(6, 1.4 * len(evals)), 3.3 * len(metrics)), squeeze=False)
     w = 0.8 / len(groups)
-    for gi, (c, k) in enumerate(groups):
-        st = [_stats(rows, condition=c, model=k, eval=e, metric=metric) for e in evals]
-        x = np.arange(len(evals)) + (gi - (len(groups) - 1) / 2) * w
-        ax.bar(x, [s[0] for s in st], w, yerr=[s[1] for s in st], capsize=2,
-               color=colors[k][conditions.index(c) % 2], edgecolor="k", linewidth=0.4,
-               label=f"{'FF-NN' if k == 'ffnn' else 'DPM'}, {c}")
-    ax.set_xticks(np.arange(len(evals)))
-    ax.set_xticklabels(evals, rotation=20, ha="right", fontsize=8)
-    ax.set_ylabel(metric)
-    ax.set_title(title, fontsize=9)
-    ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    for ax, met in zip(axes[:, 0], metrics):
+        for gi, (c, k) in enumerate(groups):
+            st = [_stats(rows, condition=c, model=k, eval=e, metric=met) for e in evals]
+            x = np.arange(len(evals)) + (gi - (len(groups) - 1) / 2) * w
+            ax.bar(x, [s[0] for s in st], w, yerr=[s[1] for s in st], capsize=2,
+                   color=colors[k][conditions.index(c) % 4], edgecolor="k", linewidth=0.4,
+                   label=f"{'FF-NN' if k == 'ffnn' else 'DPM'}, {c}")
+        ax.set_xticks(np.arange(len(evals)))
+        ax.set_xticklabels(evals, rotation=20, ha="right", fontsize=8)
+        ax.set_ylabel(met, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].set_title(title, fontsize=9)
+    axes[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -276,7 +280,8 @@ def extrapolation_section(doc, out: Path, study: str) -> str:
     table = _eval_table(rows, conditions, evals, mets)
     title = {"friction": "2. Friction extrapolation (trained on μ ≥ 0.7)",
              "speed": "3. Speed / excitation extrapolation (trained without high-speed and slide maneuvers, vx ≤ 30 km/h)"}[study]
-    bars = _plot_bars(rows, conditions, evals, "rmse_vy", f"{title}: one-step vy RMSE", out / f"{study}_bars.png")
+    bars = _plot_bars(rows, conditions, evals, ["rmse_vy", "open_loop_3s_vy"],
+                      f"{title}: one-step and 3 s open-loop vy RMSE [m/s]", out / f"{study}_bars.png")
     cl_table, _ = _closed_loop_table(rows, restricted)
     laps = _plot_laps(rows, restricted, out / f"{study}_closed_loop_laps.png", f"circle, models trained on {restricted}")
     label = {"friction": "μ ≥ 0.7 only", "speed": "zig-zag and random maneuvers cut to vx ≤ 30 km/h"}[study]

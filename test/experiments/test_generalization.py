@@ -124,3 +124,26 @@ def test_speed_capped_keeps_only_slow_stretches():
     assert all(c.state[:, 0].max() <= 30 / 3.6 for c in cut)
     assert cut[1].truth["mu_min"][0] == 150 and cut[1].meta["maneuver"] == "random"
     assert g.specs_for("v<=30kmh_x", cut, 0)[0].key == "vle30kmh_x_ffnn_seed0"
+
+
+def test_extrapolation_report_tables_bars_and_laps(tmp_path: Path):
+    """Friction section from rows: per-eval table, two-panel bars, closed-loop laps summed over seeds."""
+    rows = []
+    for s in (0, 1, 2):
+        for k, v in (("ffnn", 0.004), ("dpm", 0.006)):
+            for cond in ("mu>=0.7", "all_70min_order%d" % s):
+                for ev in ("validation", "drive_mu0.4"):
+                    for met in ("rmse_vy", "open_loop_3s_vy"):
+                        rows.append({"experiment": "friction", "model": k, "seed": s, "data_minutes": 40.0,
+                                     "train_mu": "0.7-1", "eval": ev, "metric": met, "value": v, "condition": cond})
+        for c, laps in (("ffnn", 0), ("dpm", 3), ("dpmr", 3)):
+            for met, val in (("laps_completed", laps), ("laps_total", 3), ("left_track", laps == 0), ("rmse", 0.3),
+                             ("mean_speed", 7.0), ("mean_speed_ratio", 0.7)):
+                rows.append({"experiment": "friction", "model": c, "seed": s, "data_minutes": 40.0, "train_mu": "0.7-1",
+                             "eval": "circle_mu0.5", "metric": met, "value": float(val), "condition": "mu>=0.7"})
+    text = rep.extrapolation_section({"rows": rows}, tmp_path, "friction")
+    assert "| drive_mu0.4 | mu>=0.7 | ffnn | – | 0.0040 ± 0.0000 |" in text
+    assert "| 0.5 | ffnn | 0/9 | 0/3 |" in text and "| 0.5 | dpmr | 9/9 | 3/3 |" in text
+    assert "drive_mu0.4 rmse_vy: FF-NN lower" in text                              # the FF-NN's win is said
+    assert (tmp_path / "friction_bars.png").stat().st_size > 1000
+    assert (tmp_path / "friction_closed_loop_laps.png").stat().st_size > 1000
