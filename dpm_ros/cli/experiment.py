@@ -53,7 +53,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--race-laps", type=int, default=1, help="sensing: race-track laps per run (0 = none)")
     g.add_argument("--race-presets", default=None, help="sensing: presets driven on the race track (default: all)")
     g.add_argument("--remedy-tau", type=float, default=1.0,
-                   help="sensing: the remedy's Cα,r low-pass τ [s] (dpm_estimator stiffness_filter_tau)")
+                   help="sensing: the remedy's Cα,r low-pass τ [s] (dpm_estimator stiffness_filter_tau; 0 = none)")
+    g.add_argument("--remedy-floor", type=float, default=0.0,
+                   help="sensing: the remedy's noise floor in the risk law [N/rad] (smppi_controller risk_floor; "
+                   "0 = none), applied together with --remedy-tau")
+    g.add_argument("--resume", action="store_true",
+                   help="sensing: reuse the closed-loop runs an earlier invocation drove into --out (runs/*.json, "
+                   "same laps and seed) instead of driving them again")
     g.add_argument("--seed", type=int, default=0, help="sensing: seed of the sensing model")
     g.add_argument("--remedy-presets", default="consumer_ins,wheel_imu_ekf",
                    help="sensing: presets also driven with the remedy ('' = none)")
@@ -75,8 +81,11 @@ def run_sensing(args: argparse.Namespace) -> int:
         return 0
     if not args.in_process:
         raise ValueError("experiment sensing runs in-process (--in-process): deterministic, the lockstep graph's floats")
-    if args.laps < 1 or args.race_laps < 0 or not (args.remedy_tau > 0):
-        raise ValueError("need --laps >= 1, --race-laps >= 0 and --remedy-tau > 0")
+    if args.laps < 1 or args.race_laps < 0 or not (args.remedy_tau >= 0) or not (args.remedy_floor >= 0):
+        raise ValueError("need --laps >= 1, --race-laps >= 0, --remedy-tau >= 0 and --remedy-floor >= 0")
+    remedy_presets = [v.strip() for v in args.remedy_presets.split(",") if v.strip()]
+    if remedy_presets and args.remedy_tau == 0 and args.remedy_floor == 0:
+        raise ValueError("--remedy-presets given without a remedy: need --remedy-tau > 0 or --remedy-floor > 0")
     presets = [v.strip() for v in args.presets.split(",") if v.strip()]
     race = None if args.race_presets is None else [v.strip() for v in args.race_presets.split(",") if v.strip()]
     for name in presets + (race or []):
@@ -84,7 +93,7 @@ def run_sensing(args: argparse.Namespace) -> int:
     res = run_experiment(args.out or Path("results") / "sensing", presets=presets, mus=args.mu or MU_CIRCLE,
                          circle_laps=args.laps, race_laps=args.race_laps, race_presets=race,
                          remedy_tau=args.remedy_tau, jobs=args.jobs, seed=args.seed,
-                         remedy_presets=[v.strip() for v in args.remedy_presets.split(",") if v.strip()],
+                         remedy_presets=remedy_presets, remedy_floor=args.remedy_floor, resume=args.resume,
                          provenance={"command": command_line(args.argv), "git": git_commit()})
     print(f"wrote {(args.out or Path('results') / 'sensing') / 'README.md'} ({len(res['closed_loop'])} closed-loop runs)")
     return 0

@@ -10,7 +10,9 @@ Two parts, both in-process and deterministic (seeded sensing, 1 torch thread):
   (paper Fig. 8) on cornering samples (|α_r| ≥ 0.01 rad true): medians, dry false-alarm rate,
   AUC = P(ΔCα at μ 0.4 > ΔCα on dry road), and the v_ref the risk law gives.
 * **Closed loop.**  DPM-R (Table I) on the circle at each μ and on the race track, per preset, with
-  and without the remedy (a low-pass filter on ΔCα, ``delta_c_alpha_tau`` of dpm_estimator).
+  and without the remedy: a low-pass on the estimator's Cα,r (``stiffness_filter_tau`` of
+  dpm_estimator) and/or a noise floor in the risk law (``risk_floor`` of smppi_controller: ΔCα
+  below it counts as no risk).
 """
 
 from __future__ import annotations
@@ -76,6 +78,41 @@ def low_pass(values: np.ndarray, tau: float, dt: float = 0.1) -> np.ndarray:
     return np.array([f(int(round(i * dt * 1e9)), float(v)) for i, v in enumerate(values)])
 
 
+def floored(values: np.ndarray, floor: float) -> np.ndarray:
+    """ΔCα as the risk law with a noise floor reads it (:class:`~dpm_ros.mppi.risk.RiskSpeedLaw`):
+    below ``floor`` counts as 0."""
+    values = np.asarray(values, dtype=float)
+    return np.where(values < floor, 0.0, np.maximum(values, 0.0))
+
+
+def v_ref_series(values: np.ndarray, law, rise: float = 0.2, dt: float = 0.1) -> np.ndarray:
+    """The controller's v_ref over a ΔCα series: the risk law, falling at once and climbing at most
+    ``rise`` [m/s²] (:meth:`~dpm_ros.mppi.controller.DrivingController.v_ref`, risk_v_ref_rise)."""
+    out, prev = np.empty(len(values)), None
+    for i, d in enumerate(values):
+        v = law(float(d))
+        if prev is not None:
+            v = min(v, prev + rise * dt)
+        out[i] = prev = v
+    return out
+
+
+def floor_trade_off(dry: np.ndarray, low: np.ndarray, dry_corner: np.ndarray, low_corner: np.ndarray,
+                    floor: float, law) -> dict:
+    """What a noise floor buys and costs on one preset's two drives: dry cornering samples still read
+    as a risk (false alarms), μ 0.4 cornering samples read as none (missed risk), and the mean v_ref
+    the controller would ask for on each road."""
+    from dataclasses import replace as dc_replace
+
+    law = dc_replace(law, floor=float(floor))
+    fd, fl = floored(dry, floor), floored(low, floor)
+    return {"floor": float(floor),
+            "dry_alarm": float(np.mean(fd[dry_corner] > 0)) if dry_corner.any() else None,
+            "low_missed": float(np.mean(fl[low_corner] == 0)) if low_corner.any() else None,
+            "mean_v_ref_dry": float(np.mean(v_ref_series(dry, law))),
+            "mean_v_ref_low": float(np.mean(v_ref_series(low, law)))}
+
+
 def auc(low: np.ndarray, dry: np.ndarray) -> float:
     """P(a low-μ sample's ΔCα > a dry one's), ties count half (Mann-Whitney)."""
     if len(low) == 0 or len(dry) == 0:
@@ -96,7 +133,8 @@ def auc(low: np.ndarray, dry: np.ndarray) -> float:
 
 
 def estimation_metrics(model, threshold: float, episodes: dict, preset: str, seed: int = 0,
-                       taus: tuple[float, ...] = (0.0,)) -> dict:
+                       taus: tuple[float, ...] = (0.0,), floors: tuple[float, ...] = (0.0,),
+                       floor_taus: tuple[float, ...] = (0.0,)) -> dict:
     """Latent-force nRMSE/R² and ΔCα separation of one preset (see the module docstring)."""
     from dpm_ros.data.dataset import DatasetSettings, all_windows
     from dpm_ros.evaluation.estimation import latent
@@ -105,7 +143,7 @@ def estimation_metrics(model, threshold: float, episodes: dict, preset: str, see
 
     law = RiskSpeedLaw()
     settings = DatasetSettings(history=model.config.history)
-    out: dict = {"preset": preset, "by_mu": {}, "filters": {}}
+    out: dict = {"preset": preset, "by_mu": {}, "filters": {}, "floors": {}}
     series: dict[float, dict] = {}
     fy_est, fy_true = {"front": [], "rear": []}, {"front": [], "rear": []}
     for i, (mu, ep) in enumerate(episodes.items()):
@@ -139,6 +177,11 @@ def estimation_metrics(model, threshold: float, episodes: dict, preset: str, see
         f["dry_false_alarm"] = f[str(DRY_MU)]["alarm_rate"]
         f["low_detect"] = f[str(LOW_MU)]["alarm_rate"]
         out["filters"][f"{tau:g}"] = f
+    for tau in floor_taus:                      # the noise floor, on the raw and on the low-passed ΔCα
+        dry, low = series[DRY_MU], series[LOW_MU]
+        key = f"filtered_{tau:g}" if f"filtered_{tau:g}" in dry else "delta_c_alpha"
+        out["floors"][f"{tau:g}"] = {f"{fl:g}": floor_trade_off(dry[key], low[key], dry["corner"], low["corner"], fl, law)
+                                     for fl in floors}
     out["_series"] = series
     return out
 
@@ -152,10 +195,22 @@ class SensingRun:
     laps: int
     filter_tau: float        # [s] the remedy: dpm_estimator's stiffness_filter_tau (0 = off)
     seed: int = 0
+    risk_floor: float = 0.0  # [N/rad] the second remedy: smppi_controller's risk_floor (0 = off)
 
     @property
     def label(self) -> str:
-        return f"{self.preset}_{self.track}_mu{self.mu}_tau{self.filter_tau:g}"
+        return run_label(self.preset, self.track, self.mu, self.filter_tau, self.risk_floor)
+
+
+def run_label(preset: str, track: str, mu, filter_tau: float, risk_floor: float = 0.0) -> str:
+    """A run's file stem under runs/ (without a floor: the name it had before the floor existed)."""
+    return f"{preset}_{track}_mu{mu}_tau{filter_tau:g}" + (f"_floor{risk_floor:g}" if risk_floor else "")
+
+
+def remedy_name(filter_tau: float, risk_floor: float = 0.0) -> str:
+    """'off', 'τ 1 s', 'floor 8000', 'τ 1 s + floor 8000'."""
+    parts = ([f"τ {filter_tau:g} s"] if filter_tau else []) + ([f"floor {risk_floor:g}"] if risk_floor else [])
+    return " + ".join(parts) or "off"
 
 
 def drive_dpmr(run: SensingRun, progress: bool = False):
@@ -173,7 +228,8 @@ def drive_dpmr(run: SensingRun, progress: bool = False):
 
     torch.set_num_threads(1)
     track = load_track(run.track, mu=run.mu)
-    v = load_controller_settings(overrides={**controller_params("dpmr"), "track": run.track})
+    v = load_controller_settings(overrides={**controller_params("dpmr"), "track": run.track,
+                                            "risk_floor": run.risk_floor})
     dpm = resolve_model(str(v["model"]))[0]
     est = LatentEstimator(dpm, configured_threshold(str(v["model"]), dpm), stiffness_filter_tau=run.filter_tau)
     sensing = SensingModel(load_sensing(run.preset), seed=run.seed, dt=0.1)
@@ -188,40 +244,68 @@ def run_row(run: SensingRun, res) -> dict:
     from dpm_ros.track import load_track
 
     row = summary_row(Run("dpmr", run.track, run.mu, run.laps), res, load_track(run.track, mu=run.mu))
-    row.update(preset=run.preset, filter_tau=run.filter_tau, seed=run.seed, sensing=res.extra.get("sensing_counts"))
+    row.update(preset=run.preset, filter_tau=run.filter_tau, risk_floor=run.risk_floor, seed=run.seed,
+               sensing=res.extra.get("sensing_counts"))
     return row
 
 
 def _job(run: SensingRun, out_dir: str) -> dict:
-    """One closed-loop run in a worker: drive, save its log, return its row."""
+    """One closed-loop run in a worker: drive, save its log and its row (runs/<label>.json, what
+    ``resume`` reuses), return the row."""
     from dpm_ros.experiments.control_experiments import save_log
 
     res = drive_dpmr(run)
     save_log(Path(out_dir) / "runs" / f"{run.label}.csv", res)
-    return run_row(run, res)
+    row = run_row(run, res)
+    (Path(out_dir) / "runs" / f"{run.label}.json").write_text(json.dumps(row, indent=1))
+    return row
+
+
+def reusable_row(run: SensingRun, out_dir: Path) -> dict | None:
+    """The row of ``run`` an earlier invocation drove into ``out_dir`` (same laps and seed), else None.
+    In-process runs are deterministic, so a row of the same code is the row this run would give."""
+    f = Path(out_dir) / "runs" / f"{run.label}.json"
+    if not f.is_file():
+        return None
+    try:
+        row = json.loads(f.read_text())
+    except ValueError:
+        return None
+    same = row.get("laps_total") == run.laps and row.get("seed") == run.seed
+    return row if same and (Path(out_dir) / "runs" / f"{run.label}.csv").is_file() else None
 
 
 def plan(presets, mus, circle_laps: int, race_laps: int, remedy_tau: float, seed: int = 0,
-         remedy_presets=None) -> list[SensingRun]:
+         remedy_presets=None, remedy_floor: float = 0.0) -> list[SensingRun]:
     """Every closed-loop run, μ by μ (the lowest first), then the race track: per preset without the
-    remedy, and with it for ``remedy_presets`` (default: every preset but ``ideal``, whose odometry is exact)."""
+    remedy, and with it — the Cα,r low-pass ``remedy_tau`` and the risk law's noise floor
+    ``remedy_floor`` together (either may be 0) — for ``remedy_presets`` (default: every preset but
+    ``ideal``, whose odometry is exact)."""
     remedy = [p for p in presets if p != "ideal"] if remedy_presets is None else list(remedy_presets)
-    taus = {p: (0.0, remedy_tau) if p in remedy else (0.0,) for p in presets}
-    runs = [SensingRun(p, "circle", float(mu), circle_laps, tau, seed)
-            for mu in sorted(mus) for p in presets for tau in taus[p]]
+    fix = (float(remedy_tau), float(remedy_floor))
+    if fix == (0.0, 0.0):
+        remedy = []
+    variants = {p: ((0.0, 0.0), fix) if p in remedy else ((0.0, 0.0),) for p in presets}
+    runs = [SensingRun(p, "circle", float(mu), circle_laps, tau, seed, floor)
+            for mu in sorted(mus) for p in presets for tau, floor in variants[p]]
     if race_laps > 0:
-        runs += [SensingRun(p, "racetrack_790", None, race_laps, tau, seed) for p in presets for tau in taus[p]]
+        runs += [SensingRun(p, "racetrack_790", None, race_laps, tau, seed, floor)
+                 for p in presets for tau, floor in variants[p]]
     return runs
 
 
 # ---- the whole experiment ---------------------------------------------------------------------------
 FILTER_TAUS = (0.0, 0.3, 1.0, 2.0)     # open-loop trade-off: the Cα,r filter's time constant [s]
+FLOORS = (0.0, 2000.0, 5000.0, 10000.0, 15000.0, 20000.0)   # open-loop trade-off: the risk law's noise floor [N/rad]
 
 
 def run_experiment(out_dir: Path, presets=PRESETS, mus=MU_CIRCLE, circle_laps: int = 10, race_laps: int = 1,
                    race_presets=None, remedy_tau: float = 1.0, jobs: int = 1, seed: int = 0,
-                   provenance: dict | None = None, remedy_presets=None) -> dict:
-    """Both parts -> ``out_dir/results.json``, plots and ``README.md``; returns the results."""
+                   provenance: dict | None = None, remedy_presets=None, remedy_floor: float = 0.0,
+                   resume: bool = False) -> dict:
+    """Both parts -> ``out_dir/results.json``, plots and ``README.md``; returns the results.
+    ``resume``: a closed-loop run an earlier invocation already drove into ``out_dir`` (its
+    runs/<label>.json with the same laps and seed) is reused, not driven again."""
     import torch
     from tqdm import tqdm
 
@@ -238,17 +322,21 @@ def run_experiment(out_dir: Path, presets=PRESETS, mus=MU_CIRCLE, circle_laps: i
     episodes = drive_episodes()
     est, series = {}, {}
     for p in tqdm(presets, desc="estimation", unit="preset"):
-        r = estimation_metrics(dpm, th, episodes, p, seed=seed, taus=tuple(sorted({*FILTER_TAUS, remedy_tau})))
+        r = estimation_metrics(dpm, th, episodes, p, seed=seed, taus=tuple(sorted({*FILTER_TAUS, remedy_tau})),
+                               floors=tuple(sorted({*FLOORS, remedy_floor})),
+                               floor_taus=tuple(sorted({0.0, remedy_tau or 1.0})))
         series[p] = r.pop("_series")
         est[p] = r
-    runs = plan(presets, mus, circle_laps, 0, remedy_tau, seed, remedy_presets)
+    runs = plan(presets, mus, circle_laps, 0, remedy_tau, seed, remedy_presets, remedy_floor)
     race = [p for p in (race_presets if race_presets is not None else presets) if p in presets]
     if race_laps > 0:
-        runs += [r for r in plan(race, (), 0, race_laps, remedy_tau, seed, remedy_presets) if r.track != "circle"]
+        runs += [r for r in plan(race, (), 0, race_laps, remedy_tau, seed, remedy_presets, remedy_floor)
+                 if r.track != "circle"]
     results = {"presets": {p: {"latency": c.latency, "jitter": c.jitter, "drop_rate": c.drop_rate,
                                "noise": {ch: vars(n) for ch, n in c.noise.items()}, "description": c.description}
                            for p, c in configs.items()},
-               "threshold": th, "remedy_tau": remedy_tau, "estimation": est, "closed_loop": [],
+               "threshold": th, "remedy_tau": remedy_tau, "remedy_floor": remedy_floor, "estimation": est,
+               "closed_loop": [],
                "settings": {"circle_laps": circle_laps, "race_laps": race_laps, "mu": list(mus),
                             "race_presets": race, "seed": seed, "estimation_drive": vars(EstimationDrive()),
                             "planned_runs": [r.label for r in runs]},
@@ -257,12 +345,13 @@ def run_experiment(out_dir: Path, presets=PRESETS, mus=MU_CIRCLE, circle_laps: i
 
     sensing_report.plot_estimation(series, est, th, out_dir / "estimation_delta_c_alpha.png")
     sensing_report.plot_trade_off(est, out_dir / "filter_trade_off.png")
+    sensing_report.plot_floor_trade_off(est, out_dir / "floor_trade_off.png")
     order = {r.label: i for i, r in enumerate(runs)}
 
     def save(rows: list[dict]) -> None:
         """results.json and README after every run: an interrupted experiment keeps what it drove."""
-        rows.sort(key=lambda row: order[SensingRun(row["preset"], row["track"], row["mu"], row["laps_total"],
-                                                   row["filter_tau"], seed).label])
+        rows.sort(key=lambda row: order[run_label(row["preset"], row["track"], row["mu"], row["filter_tau"],
+                                                  row.get("risk_floor", 0.0))])
         results["closed_loop"] = rows
         (out_dir / "results.json").write_text(json.dumps(results, indent=1))
         if rows:
@@ -271,6 +360,15 @@ def run_experiment(out_dir: Path, presets=PRESETS, mus=MU_CIRCLE, circle_laps: i
 
     save([])
     rows = []
+    if resume:
+        rows = [row for row in (reusable_row(r, out_dir) for r in runs) if row is not None]
+        done = {run_label(row["preset"], row["track"], row["mu"], row["filter_tau"], row.get("risk_floor", 0.0))
+                for row in rows}
+        runs = [r for r in runs if r.label not in done]
+        results["settings"]["reused_runs"] = sorted(done)
+        if rows:
+            tqdm.write(f"resume: {len(rows)} run(s) reused from {out_dir / 'runs'}")
+            save(rows)
     bar = tqdm(total=len(runs), desc="closed loop", unit="run")
     if jobs > 1 and len(runs) > 1:
         import multiprocessing as mp
@@ -297,6 +395,7 @@ def run_experiment(out_dir: Path, presets=PRESETS, mus=MU_CIRCLE, circle_laps: i
 def _report_row(row: dict) -> None:
     from tqdm import tqdm
 
-    tqdm.write(f"{row['preset']:>13} τ {row['filter_tau']:g} {row['track']} μ {row['mu']}: "
+    tqdm.write(f"{row['preset']:>13} {remedy_name(row['filter_tau'], row.get('risk_floor', 0.0))} {row['track']} "
+               f"μ {row['mu']}: "
                f"{row['laps_completed']}/{row['laps_total']} laps, RMSE {row['rmse']:.3f} m, "
                f"mean {row['mean_speed']:.2f} m/s{' (left)' if row['left_track'] else ''}")

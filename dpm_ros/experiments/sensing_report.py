@@ -55,8 +55,34 @@ def plot_trade_off(est: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def plot_floor_trade_off(est: dict, path: Path) -> None:
+    """The noise floor's trade-off per preset: dry cornering samples still read as a risk (false
+    alarms) against μ 0.4 cornering samples read as none (missed risk), one point per floor, for
+    the raw and the low-passed Cα,r."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for i, (p, r) in enumerate(est.items()):
+        for tau, ls in zip(r.get("floors", {}), ("-", "--")):
+            pts = list(r["floors"][tau].values())
+            x = [100 * q["low_missed"] for q in pts]
+            y = [100 * q["dry_alarm"] for q in pts]
+            ax.plot(x, y, ls, marker="o", color=f"C{i}", label=f"{p}, τ {tau} s", ms=4)
+            for q, xx, yy in zip(pts, x, y):
+                if q["floor"] in (0.0, 10000.0):
+                    ax.annotate(f"{q['floor'] / 1e3:g}k", (xx, yy), fontsize=6, xytext=(2, 2), textcoords="offset points")
+    ax.set_xlabel("missed risk: μ 0.4 cornering samples read as ΔCα = 0 [%]")
+    ax.set_ylabel("false alarms: dry cornering samples with ΔCα > 0 [%]")
+    ax.set_title("risk_floor from 0 to 20k N/rad (labels: floor)", fontsize=9)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def plot_closed_loop(out_dir: Path, rows: list[dict], path: Path) -> None:
     """ΔCα and v_ref over the first lap at μ 0.4 on the circle, per preset (with/without the remedy)."""
+    from dpm_ros.experiments.sensing_experiment import remedy_name, run_label
+
     plt = _plt()
     presets = list(dict.fromkeys(r["preset"] for r in rows))
     fig, axes = plt.subplots(2, len(presets), figsize=(3.6 * len(presets), 5.5), sharex=True, sharey="row", squeeze=False)
@@ -64,14 +90,15 @@ def plot_closed_loop(out_dir: Path, rows: list[dict], path: Path) -> None:
         for r in rows:
             if r["preset"] != p or r["track"] != "circle" or r["mu"] != 0.4:
                 continue
-            stem = out_dir / "runs" / f"{p}_circle_mu0.4_tau{r['filter_tau']:g}"
+            stem = out_dir / "runs" / run_label(p, "circle", 0.4, r["filter_tau"], r.get("risk_floor", 0.0))
             try:
                 d = np.loadtxt(f"{stem}.delta_c_alpha.csv")
                 v = np.loadtxt(f"{stem}.v_ref.csv")
             except OSError:
                 continue
             t = 0.1 * np.arange(len(d))
-            lab = "no filter" if r["filter_tau"] == 0 else f"filter τ {r['filter_tau']:g} s"
+            lab = "no remedy" if remedy_name(r["filter_tau"], r.get("risk_floor", 0.0)) == "off" else \
+                remedy_name(r["filter_tau"], r.get("risk_floor", 0.0))
             axes[0, j].plot(t, d / 1e3, lw=0.8, label=lab)
             axes[1, j].plot(t, v, lw=0.8, label=lab)
         axes[0, j].set_title(p, fontsize=9)
@@ -90,14 +117,17 @@ def _f(v, fmt=".3f") -> str:
 
 
 def write_readme(res: dict, out_dir: Path) -> None:
+    from dpm_ros.experiments.sensing_experiment import remedy_name, run_label
+
     est, rows = res["estimation"], res["closed_loop"]
     s = res["settings"]
     lines = ["# DPM estimator and DPM-R under realistic odometry (issue [L])", "",
              "Produced by the command below; `results.json` holds every number. Do not edit by hand.", "",
              "```", res.get("command", "dpm-ros experiment sensing"), "```", "",
              f"git: `{res.get('git', '?')}` · in-process, deterministic (seeded sensing, seed {s['seed']}) · "
-             f"C_α,th {res['threshold']:.0f} N/rad · remedy: Cα,r low-pass τ = {res['remedy_tau']:g} s "
-             "(`dpm_estimator` `stiffness_filter_tau`)", "",
+             f"C_α,th {res['threshold']:.0f} N/rad · remedy in the closed loop: "
+             f"{remedy_name(res['remedy_tau'], res.get('remedy_floor', 0.0))} (Cα,r low-pass: `dpm_estimator` "
+             "`stiffness_filter_tau`; noise floor: `smppi_controller` `risk_floor`)", "",
              "Presets: `config/sensing.yaml` (figures and sources); the model: `dpm_ros/vehicle/sensing.py`, "
              "[msg_docs/sensing.md](../../msg_docs/sensing.md).", "",
              "## Estimation, open loop", "",
@@ -123,7 +153,22 @@ def write_readme(res: dict, out_dir: Path) -> None:
     for p, r in est.items():
         lines.append(f"| {p} | " + " | ".join(f"{_f(f['auc'])} / {100 * f['dry_false_alarm']:.0f} %"
                                               for f in r["filters"].values()) + " |")
-    lines += ["", "![filter_trade_off.png](filter_trade_off.png)", "",
+    lines += ["", "![filter_trade_off.png](filter_trade_off.png)", ""]
+    first = est[next(iter(est))].get("floors") or {}
+    if first:
+        lines += ["**The noise floor's trade-off** (open loop, `risk_floor`): a ΔCα below the floor counts as no "
+                  "risk.  Per floor: false alarms = dry cornering samples still read as a risk (ΔCα > 0), missed = "
+                  "μ 0.4 cornering samples read as none, and the mean v_ref the controller would ask for over each "
+                  "drive (the risk law with its 0.2 m/s² climb).", "",
+                  "| preset | Cα,r low-pass τ | floor [N/rad] | false alarms dry | missed μ 0.4 | mean v_ref dry | "
+                  "mean v_ref μ 0.4 |", "|---|---|---|---|---|---|---|"]
+        for p, r in est.items():
+            for tau, by_floor in r["floors"].items():
+                for q in by_floor.values():
+                    lines.append(f"| {p} | {tau} s | {q['floor']:.0f} | {100 * q['dry_alarm']:.0f} % | "
+                                 f"{100 * q['low_missed']:.0f} % | {q['mean_v_ref_dry']:.2f} | {q['mean_v_ref_low']:.2f} |")
+        lines += ["", "![floor_trade_off.png](floor_trade_off.png)", ""]
+    lines += [
               "## Closed loop: DPM-R (Table I) per preset", "",
               f"Circle R = 20 m at each μ, {s['circle_laps']} lap(s) per run; race track `racetrack_790`, "
               f"{s['race_laps']} lap(s), presets {', '.join(s['race_presets']) or 'none'}.  Laps, RMSE and speed "
@@ -134,11 +179,15 @@ def write_readme(res: dict, out_dir: Path) -> None:
         sc = r.get("sensing") or {}
         lost = (sc.get("dropped", 0) + sc.get("superseded", 0))
         lap = f"{r['laps_completed']}/{r['laps_total']}" + (" (left)" if r["left_track"] else "")
-        lines.append(f"| {r['preset']} | {'τ ' + format(r['filter_tau'], 'g') + ' s' if r['filter_tau'] else 'off'} | "
+        lines.append(f"| {r['preset']} | {remedy_name(r['filter_tau'], r.get('risk_floor', 0.0))} | "
                      f"{r['track']} | {_f(r['mu'], 'g') if r['mu'] is not None else '–'} | {lap} | {_f(r['rmse'])} | "
                      f"{_f(r['mean_speed'], '.2f')} ({100 * r['mean_speed_ratio']:.0f} %) | "
                      f"{lost} of {sc.get('measured', '?')} |")
-    done = {f"{r['preset']}_{r['track']}_mu{r['mu']}_tau{r['filter_tau']:g}" for r in rows}
+    done = {run_label(r["preset"], r["track"], r["mu"], r["filter_tau"], r.get("risk_floor", 0.0)) for r in rows}
+    if s.get("reused_runs"):
+        lines += ["", f"{len(s['reused_runs'])} of these runs were driven by an earlier invocation into the same "
+                  "folder and reused (`--resume`: the same run, laps and seed; in-process runs are deterministic): "
+                  + ", ".join(f"`{m}`" for m in s["reused_runs"]) + "."]
     missing = [lab for lab in s.get("planned_runs", []) if lab not in done]
     if missing:
         lines += ["", f"**Not driven** ({len(missing)} of {len(s['planned_runs'])} planned runs; the experiment "
