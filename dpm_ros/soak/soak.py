@@ -28,7 +28,10 @@ from dpm_ros.soak.verdict import p99_drift, percentiles, rss_growth, scaled_wind
 
 MAX_RSS_GROWTH_PCT = 5.0
 MAX_P99_DRIFT_PCT = 10.0
-START_TIMEOUT_S = 600.0      # [s wall] node imports + the controller's compile, on a loaded machine
+#: [s wall] node imports + the controller's compile (or cache load: every rung of the realtime K ladder,
+#: > 7 min on a loaded 2-core machine): up itself waits READY_TIMEOUT_S = 1800 s for the controller, so
+#: the soak must not give up first (600 s did, while up was still waiting)
+START_TIMEOUT_S = 1860.0
 STOP_TIMEOUT_S = 90.0
 ODOM = "/vehicle/odom"
 GATE_OPEN = "lockstep: all inputs matched; running"     # vehicle_simulator's log line
