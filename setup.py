@@ -61,7 +61,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={PACKAGE: ["py.typed", "models/default/*.pt", "models/default/*.calibration.yaml"]},
+    package_data={PACKAGE: ["py.typed", "models/default/*.pt", "models/default/*.calibration.yaml", "mppi/*.cpp"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

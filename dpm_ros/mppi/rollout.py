@@ -62,8 +62,13 @@ def rollout(model: Dynamics, history: torch.Tensor, pose: torch.Tensor, actions:
         res, carry = step(buf[now:now + h].permute(2, 0, 1), carry)
         torch.add(buf[now, :3], res.t(), out=buf[now - 1, :3])
     states = buf[:t_len + 1, :3].flip(0).permute(1, 2, 0)         # (3, K, T + 1), x_t first
-    vx, vy, r = states[0], states[1], states[2]
-    pose = pose.to(actions)
+    return trajectories(states[0], states[1], states[2], pose.to(actions), dt)
+
+
+def trajectories(vx: torch.Tensor, vy: torch.Tensor, r: torch.Tensor, pose: torch.Tensor, dt: float) -> Trajectories:
+    """Pose integrated from (vx, vy, r), each (K, T + 1) with x_t first: steps 1 … T (shared with
+    the fast rollout, dpm_ros.mppi.fast_rollout)."""
+    k = vx.shape[0]
     yaw = pose[2] + torch.cumsum(0.5 * (r[:, 1:] + r[:, :-1]) * dt, dim=1)
     yaw_prev = torch.cat([torch.full((k, 1), float(pose[2]), dtype=yaw.dtype, device=yaw.device), yaw[:, :-1]], 1)
     # world-frame velocity at both ends of each step, averaged (trapezoid)
