@@ -42,6 +42,8 @@ def add_parser(bsub: argparse._SubParsersAction) -> None:
                         "controller's cycle p50/p99 per sample period and the machine's load average.")
     p.add_argument("json", type=Path, nargs="+", help="soak results written by bench soak --json")
     p.add_argument("--out", type=Path, required=True, help="the PNG")
+    p.add_argument("--table", type=Path, default=None,
+                   help="also write the summary and RSS tables (Markdown, with the load in the drift windows) here")
     p.set_defaults(func=run_soak_plot)
     r = bsub.add_parser("recorder", help="bag_recorder throughput: 10 topics at 100 Hz + 1 at 1 kHz, loss, CPU, "
                         "write latency, the rate where it breaks", description=__doc__,
@@ -115,4 +117,10 @@ def run_soak_plot(args: argparse.Namespace) -> int:
             return 2
         results.append(doc)
     print(f"bench: wrote {plot_soaks(results, args.out)}")
+    if args.table:
+        from dpm_ros.soak.report import tables
+
+        args.table.parent.mkdir(parents=True, exist_ok=True)
+        args.table.write_text(tables(results))
+        print(f"bench: wrote {args.table}")
     return 0
