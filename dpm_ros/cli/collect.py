@@ -37,6 +37,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--maneuvers", type=lambda t: [v for v in t.split(",") if v], default=None,
                    help="maneuvers to drive (default: all four; with --external slide,random)")
     p.add_argument("--v-max", type=positive_float, default=None, help="highest v_des [m/s] (default 40 km/h)")
+    p.add_argument("--sensing", default="ideal",
+                   help="odometry sensing preset of the simulator (config/sensing.yaml: ideal, rtk_ins, consumer_ins, "
+                        "wheel_imu_ekf, or file.yaml[:name]): record what a car with that state estimator sees "
+                        "(ground truth stays exact; msg_docs/sensing.md)")
+    p.add_argument("--sensing-seed", type=int, default=0, help="seed of the sensing model (+ the episode index)")
     p.set_defaults(func=run)
 
 
@@ -58,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
         return run_external(args)
     if args.surface:
         raise ValueError("--surface labels an --external recording; our campaign's episodes are named by μ")
+    if args.sensing != "ideal":
+        from dpm_ros.vehicle.sensing import load_sensing
+
+        load_sensing(args.sensing)                      # a bad preset fails now, in one line
     if args.validation:
         kw = {"max_episode": args.max_episode_s} if args.max_episode_s else {}
         plan = validation_campaign(minutes=args.minutes or 4.0, seed=1 if args.seed is None else args.seed, **kw)
@@ -74,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
         for ep in plan:
             print(f"  {ep.name:<28} {ep.track:<12} {ep.duration:6.1f} s  seed {ep.seed}")
         return 0
-    out = collect(plan, args.out, compression=args.compression)
+    if args.sensing != "ideal":
+        print(f"collect: odometry as the sensing preset '{args.sensing}' reports it (seed {args.sensing_seed})")
+    out = collect(plan, args.out, compression=args.compression, sensing=args.sensing, sensing_seed=args.sensing_seed)
     print(f"wrote {len(plan)} bags and {out / 'campaign.yaml'}")
     return 0
 
@@ -87,6 +98,8 @@ def run_external(args: argparse.Namespace) -> int:
 
     if args.validation or args.mu_levels:
         raise ValueError("--external: friction is your simulator's; --validation / --mu-levels do not apply")
+    if args.sensing != "ideal":
+        raise ValueError("--external: the odometry is your simulator's (or your estimator's); --sensing does not apply")
     plan = external_campaign(minutes=args.minutes or 20.0, seed=0 if args.seed is None else args.seed,
                              surface=args.surface or "ext", **_plan_options(args))
     if args.max_episodes is not None:

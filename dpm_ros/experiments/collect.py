@@ -40,8 +40,12 @@ def episode_meta(ep: Episode) -> dict:
 
 
 def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 60.0,
-                   compression: str = "zstd") -> Path:
-    """Drive and record one episode into ``out_dir / ep.name``; returns the bag directory."""
+                   compression: str = "zstd", sensing: str = "ideal", sensing_seed: int = 0) -> Path:
+    """Drive and record one episode into ``out_dir / ep.name``; returns the bag directory.
+
+    ``sensing`` (vehicle_simulator's parameter, config/sensing.yaml): the odometry the PI, the driver
+    and the bag get is the preset's (noise, bias, latency, drops) — training on what the car will
+    see; the ground-truth topics stay exact.  The sensing seed is ``sensing_seed`` + the episode index."""
     from dpm_ros.graph.env import environment, session_env
     from dpm_ros.graph.monitor import GraphMonitor
     from dpm_ros.graph.processes import NodeGraph
@@ -55,6 +59,8 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
         sim_params["mu"] = float(ep.mu)
     if ep.corner_mu:
         sim_params["corner_mu"] = [float(v) for v in ep.corner_mu]
+    if sensing != "ideal":
+        sim_params.update(sensing=str(sensing), sensing_seed=int(sensing_seed) + int(ep.index))
     driver = {"maneuver": ep.maneuver, "track": ep.track, "seed": int(ep.seed), "v_max": float(ep.v_max)}
     with environment(env), GraphMonitor(topics=()) as probe, NodeGraph(env=env, log_dir=log_dir) as graph:
         graph.guard(probe)          # a node that dies (at start or mid-episode) ends the run at once, by name
@@ -87,8 +93,10 @@ def record_episode(ep: Episode, out_dir: Path, log_dir: Path, timeout: float = 6
 
 
 def collect(episodes: Sequence[Episode], out_dir: str | Path, progress: bool = True,
-            command: str | None = None, compression: str = "zstd") -> Path:
-    """Record every episode into ``out_dir`` (must be new or empty) and write ``campaign.yaml``."""
+            command: str | None = None, compression: str = "zstd", sensing: str = "ideal",
+            sensing_seed: int = 0) -> Path:
+    """Record every episode into ``out_dir`` (must be new or empty) and write ``campaign.yaml``
+    (with ``sensing`` other than ideal: the preset and seed, see :func:`record_episode`)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise CollectError(f"{out_dir} exists and is not empty; choose a new folder")
@@ -107,9 +115,11 @@ def collect(episodes: Sequence[Episode], out_dir: str | Path, progress: bool = T
     t0 = time.monotonic()
     done = []
     for ep in it:
-        record_episode(ep, out_dir, log_dir / ep.name, compression=compression)
+        record_episode(ep, out_dir, log_dir / ep.name, compression=compression, sensing=sensing,
+                       sensing_seed=sensing_seed)
         done.append(episode_meta(ep))
         manifest = {"command": command or " ".join(shlex.quote(a) for a in sys.argv),
+                    **({"sensing": sensing, "sensing_seed": int(sensing_seed)} if sensing != "ideal" else {}),
                     "episodes": done, "wall_s": round(time.monotonic() - t0, 1),
                     "simulated_s": round(sum(e["duration_s"] for e in done), 1)}
         (out_dir / "campaign.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
