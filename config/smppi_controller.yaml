@@ -42,6 +42,8 @@ smppi_controller:
     compile: true                 # torch.compile the model step at start-up (≈5× faster; falls back to eager if it fails)
     wait_for_risk: true            # risk_aware: answer only with the estimate of the same stamp (lockstep)
     risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
+    risk_hold: 5.0                 # [s sim] risk_aware without waiting: across a gap in the odometry (lost link) the last estimate is held this long from its stamp, then v_min; 0: never
+    risk_first_wait: 2.0           # [s sim] risk_aware, trigger timer: the first plan waits this long for the estimator's first ΔCα (none by then: v_min)
     publish_rollouts: 0            # sampled rollouts published as markers (0: none)
     publish_track: true            # track edges as markers on controller/track (transient local)
     trigger: odom                  # odom: answer each odometry (lockstep); timer: own 10 Hz clock, overrun-safe (realtime: `dpm-ros up` / drive.launch.py in mode realtime set it)

@@ -84,7 +84,7 @@ def load_controller_settings(path: str | Path | None = None, overrides: dict[str
 
 
 # parameters only the ROS node has (waiting, publishing); ignored in-process
-NODE_ONLY = {"wait_for_risk", "risk_timeout", "publish_rollouts", "publish_track", "trigger", "odom_timeout", "interface",
+NODE_ONLY = {"wait_for_risk", "risk_timeout", "risk_hold", "risk_first_wait", "publish_rollouts", "publish_track", "trigger", "odom_timeout", "interface",
              "stamp_window"}
 
 

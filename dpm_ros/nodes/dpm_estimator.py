@@ -95,6 +95,11 @@ class DpmEstimatorNode(Node):
             self.core = LatentEstimator(model, th, stiffness_filter_tau=self.params["stiffness_filter_tau"])
         except (ModelFileError, ValueError) as err:
             raise NodeConfigError(f"model {self.params['model']!r}: {err}") from None
+        # one forward pass before subscribing: torch's first call is slow (over 1 s on a loaded CPU), and
+        # a realtime DPM-R controller waits for the first estimate before its first plan (risk_first_wait)
+        with torch.inference_mode():
+            model.latent(torch.as_tensor(self.core.history.window(0, (5.0, 0.0, 0.0)),
+                                         dtype=next(model.parameters()).dtype)[None])
         self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._steer: StampBuffer[float] = StampBuffer(BUFFER)
         self._vdes: StampBuffer[float] = StampBuffer(BUFFER)

@@ -5,7 +5,9 @@ stamped t_k — one SMPPI iteration with the FF-NN or DPM as dynamics (``model``
 ``risk_aware`` (DPM-R) the reference speed comes from ΔCα on ``estimator/cornering_stiffness``;
 with ``wait_for_risk`` it answers only once the estimate of the same stamp is in (lockstep:
 deterministic), else it uses the latest estimate younger than ``risk_timeout`` (older: v_ref drops
-to the law's v_min, the cautious fallback).  Friction is unknown to it: it never subscribes to
+to the law's v_min, the cautious fallback), held up to ``risk_hold`` across a gap in the odometry
+itself (a lost link: :mod:`dpm_ros.mppi.risk_hold`); the first realtime plan waits up to
+``risk_first_wait`` for the first estimate.  Friction is unknown to it: it never subscribes to
 ``ground_truth/*``.
 
 Also publishes the predicted trajectory (``controller/predicted_path``, nav_msgs/Path in ``map``),
@@ -32,6 +34,7 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dpm_ros.control.safe_stop import SafeStop, SafeStopConfig
+from dpm_ros.mppi.risk_hold import RiskHold
 from dpm_ros.mppi.settings import DEFAULTS
 from dpm_ros.nodes import diagnostics
 from dpm_ros.nodes.errors import NodeConfigError
@@ -94,6 +97,11 @@ SPECS = (
               dynamic=False),
     ParamSpec("risk_timeout", 0.5, "risk_aware without waiting: an estimate older than this counts as missing",
               lo=0.0, lo_open=True, hi=3600.0, unit="s (sim)"),
+    ParamSpec("risk_hold", 5.0, "risk_aware without waiting: across a gap in the odometry (a lost link) the last "
+              "estimate is held this long from its stamp, then v_min (dpm_ros.mppi.risk_hold); 0: never held",
+              lo=0.0, hi=3600.0, unit="s (sim)"),
+    ParamSpec("risk_first_wait", 2.0, "risk_aware, trigger timer: the first plan waits this long from the first "
+              "odometry for the estimator's first ΔCα (none by then: v_min)", lo=0.0, hi=60.0, unit="s (sim)"),
     ParamSpec("publish_rollouts", 0, "publish this many sampled rollouts as markers (0: none)", kind=INT, lo=0, hi=4096),
     ParamSpec("publish_track", True, "publish the track edges once as markers (transient local)", dynamic=False),
     ParamSpec("trigger", "odom", "odom: answer each odometry (lockstep, deterministic); timer: own clock every dt "
@@ -148,7 +156,9 @@ class SmppiControllerNode(Node):
         self.wait_for_risk = bool(p["wait_for_risk"])
         self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._risk: StampBuffer[float] = StampBuffer(BUFFER)
-        self._latest_risk: tuple[int, float] | None = None
+        self.risk_hold = RiskHold(sec_to_ns(p["risk_timeout"]), sec_to_ns(p["risk_hold"]),
+                                  sec_to_ns(p["risk_first_wait"]))
+        self._first_state: tuple[Verdict, OdomState] | None = None   # held until the first ΔCα (timer mode)
         self.odom_in = StampedInput(self, "odometry", p["stamp_window"])
         self.risk_in = StampedInput(self, "ΔCα estimate", p["stamp_window"])
         self.skipped_odometry = 0            # states of a backlog never answered (a newer one was waiting)
@@ -288,6 +298,9 @@ class SmppiControllerNode(Node):
             self.core.fallback_decel = float(self.values["fallback_decel"])
             if self.loop is not None:
                 self.loop.stop_step = self.core.fallback_decel * self.core.smppi.config.dt
+        self.risk_hold.timeout_ns = sec_to_ns(self.params["risk_timeout"])
+        self.risk_hold.hold_ns = sec_to_ns(self.params["risk_hold"])
+        self.risk_hold.first_wait_ns = sec_to_ns(self.params["risk_first_wait"])
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     def _on_risk(self, msg: Vector3Stamped) -> None:
@@ -300,7 +313,10 @@ class SmppiControllerNode(Node):
         if verdict in (Verdict.FUTURE, Verdict.LATE):
             return
         if verdict.admitted:
-            self._latest_risk = (ns, d)
+            self.risk_hold.on_estimate(ns, d)
+            first, self._first_state = self._first_state, None
+            if first is not None:             # the first plan waited for this estimate
+                self.loop.on_state(first[1].t_ns, first[1])
         if self.wait_for_risk:
             self._risk.put(ns, d)
             if ns in self._odom:
@@ -312,7 +328,8 @@ class SmppiControllerNode(Node):
             self.core.reset()
         self._odom.clear()
         self._risk.clear()
-        self._latest_risk = None
+        self.risk_hold.reset()
+        self._first_state = None
         self._last = None
         self.risk_in.gate.reset()
         if self.loop is not None:
@@ -343,6 +360,15 @@ class SmppiControllerNode(Node):
         ns = state.t_ns
         if self.loop is not None:
             if verdict is not Verdict.REPEAT and all(math.isfinite(v) for v in state[1:]):
+                if self.risk_aware:
+                    self.risk_hold.on_odometry(ns)
+                    if not self.risk_hold.may_plan(ns):     # no ΔCα yet: the first plan waits for it
+                        self._first_state = (verdict, state)
+                        return
+                    if self._first_state is not None:
+                        self._first_state = None
+                        self.get_logger().warning("no ΔCα within risk_first_wait of the first odometry: first "
+                                                  "plan at v_min")
                 self.loop.on_state(ns, state)
             elif verdict is not Verdict.REPEAT:
                 self.core.fallbacks["non_finite_input"] += 1     # the loop keeps its plan shifted, then stops
@@ -373,8 +399,8 @@ class SmppiControllerNode(Node):
             else:
                 self._odom.put(ns, state)
         else:
-            fresh = self._latest_risk is not None and ns - self._latest_risk[0] <= sec_to_ns(self.params["risk_timeout"])
-            self._compute(ns, state, self._latest_risk[1] if fresh else math.inf)
+            self.risk_hold.on_odometry(ns)
+            self._compute(ns, state, self.risk_hold.value(ns))
 
     def _publish(self, ns: int, steer: float, v_des: float) -> None:
         base = self.io.frame("base_link")
@@ -460,11 +486,7 @@ class SmppiControllerNode(Node):
         from dpm_ros.mppi.realtime import PlanOutput
 
         t0 = time.perf_counter()
-        risk = None
-        if self.risk_aware:
-            fresh = (self._latest_risk is not None
-                     and ns - self._latest_risk[0] <= sec_to_ns(self.params["risk_timeout"]))
-            risk = self._latest_risk[1] if fresh else math.inf
+        risk = self.risk_hold.value(ns) if self.risk_aware else None
         out, used = self._plan(ns, state, risk)
         self.cycle_s = time.perf_counter() - t0
         return PlanOutput(out.steer, out.v_des, out.plan.actions.detach().cpu().numpy(), (out, used))
@@ -473,7 +495,7 @@ class SmppiControllerNode(Node):
         st = self.loop.stats
         return (("ticks", st.ticks), ("overruns", st.overruns), ("deadline_misses", st.deadline_misses),
                 ("late_plans", st.late),
-                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale),
+                ("repeated_odometry", st.repeats), ("stale_odometry", st.stale), ("risk_held", self.risk_hold.held),
                 *diagnostics.anytime_values(self.core.anytime), *self._stamp_counters())
 
     def _publish_job(self, ns: int, steer: float, v_des: float, kind: str, out) -> None:
