@@ -61,6 +61,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="sensing: reuse the closed-loop runs an earlier invocation drove into --out (runs/*.json, "
                    "same laps and seed) instead of driving them again")
     g.add_argument("--seed", type=int, default=0, help="sensing: seed of the sensing model")
+    g.add_argument("--compare-models", default=None, metavar="LABEL=FILE,...",
+                   help="sensing: instead of the experiment, compare DPM files (e.g. trained on data recorded with "
+                   "collect --sensing) on the estimator and DPM-R under each of --presets, --mu and --laps "
+                   "(default out: results/sensing/training)")
     g.add_argument("--remedy-presets", default="consumer_ins,wheel_imu_ekf",
                    help="sensing: presets also driven with the remedy ('' = none)")
     p.set_defaults(func=run)
@@ -81,6 +85,8 @@ def run_sensing(args: argparse.Namespace) -> int:
         return 0
     if not args.in_process:
         raise ValueError("experiment sensing runs in-process (--in-process): deterministic, the lockstep graph's floats")
+    if args.compare_models is not None:
+        return run_compare_models(args)
     if args.laps < 1 or args.race_laps < 0 or not (args.remedy_tau >= 0) or not (args.remedy_floor >= 0):
         raise ValueError("need --laps >= 1, --race-laps >= 0, --remedy-tau >= 0 and --remedy-floor >= 0")
     remedy_presets = [v.strip() for v in args.remedy_presets.split(",") if v.strip()]
@@ -96,6 +102,25 @@ def run_sensing(args: argparse.Namespace) -> int:
                          remedy_presets=remedy_presets, remedy_floor=args.remedy_floor, resume=args.resume,
                          provenance={"command": command_line(args.argv), "git": git_commit()})
     print(f"wrote {(args.out or Path('results') / 'sensing') / 'README.md'} ({len(res['closed_loop'])} closed-loop runs)")
+    return 0
+
+
+def run_compare_models(args: argparse.Namespace) -> int:
+    """``experiment sensing --compare-models``: :mod:`dpm_ros.experiments.sensing_training`."""
+    from dpm_ros.experiments.sensing_training import compare_models, parse_models
+    from dpm_ros.provenance import command_line, git_commit
+    from dpm_ros.vehicle.sensing import load_sensing
+
+    models = parse_models(args.compare_models)
+    presets = [v.strip() for v in args.presets.split(",") if v.strip()]
+    for name in presets:
+        load_sensing(name)
+    if args.laps < 1:
+        raise ValueError("need --laps >= 1")
+    out = args.out or Path("results") / "sensing" / "training"
+    res = compare_models(models, presets, args.mu or [0.4], args.laps, out, seed=args.seed,
+                         provenance={"command": command_line(args.argv), "git": git_commit()})
+    print(f"wrote {out / 'README.md'} ({len(res['closed_loop'])} closed-loop runs)")
     return 0
 
 

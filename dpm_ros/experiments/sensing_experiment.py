@@ -196,10 +196,12 @@ class SensingRun:
     filter_tau: float        # [s] the remedy: dpm_estimator's stiffness_filter_tau (0 = off)
     seed: int = 0
     risk_floor: float = 0.0  # [N/rad] the second remedy: smppi_controller's risk_floor (0 = off)
+    model: str = "dpm"       # the DPM of controller and estimator: 'dpm' (shipped) or a model file
 
     @property
     def label(self) -> str:
-        return run_label(self.preset, self.track, self.mu, self.filter_tau, self.risk_floor)
+        lab = run_label(self.preset, self.track, self.mu, self.filter_tau, self.risk_floor)
+        return lab if self.model == "dpm" else f"{Path(self.model).stem}_{lab}"
 
 
 def run_label(preset: str, track: str, mu, filter_tau: float, risk_floor: float = 0.0) -> str:
@@ -229,7 +231,7 @@ def drive_dpmr(run: SensingRun, progress: bool = False):
     torch.set_num_threads(1)
     track = load_track(run.track, mu=run.mu)
     v = load_controller_settings(overrides={**controller_params("dpmr"), "track": run.track,
-                                            "risk_floor": run.risk_floor})
+                                            "risk_floor": run.risk_floor, "model": run.model})
     dpm = resolve_model(str(v["model"]))[0]
     est = LatentEstimator(dpm, configured_threshold(str(v["model"]), dpm), stiffness_filter_tau=run.filter_tau)
     sensing = SensingModel(load_sensing(run.preset), seed=run.seed, dt=0.1)
@@ -244,7 +246,7 @@ def run_row(run: SensingRun, res) -> dict:
     from dpm_ros.track import load_track
 
     row = summary_row(Run("dpmr", run.track, run.mu, run.laps), res, load_track(run.track, mu=run.mu))
-    row.update(preset=run.preset, filter_tau=run.filter_tau, risk_floor=run.risk_floor, seed=run.seed,
+    row.update(preset=run.preset, filter_tau=run.filter_tau, risk_floor=run.risk_floor, seed=run.seed, model=run.model,
                sensing=res.extra.get("sensing_counts"))
     return row
 

@@ -89,3 +89,36 @@ def test_cli_refuses_in_one_line(argv, msg, capsys):
     assert main(argv) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and msg in err[0]
+
+
+def test_compare_models_parses_and_refuses_in_one_line(tmp_path, capsys):
+    from dpm_ros.cli.main import main
+    from dpm_ros.experiments.sensing_training import parse_models
+
+    f = tmp_path / "m.pt"
+    f.write_bytes(b"")
+    assert parse_models(f"ideal={f}, consumer_ins={f}") == {"ideal": str(f), "consumer_ins": str(f)}
+    for bad, msg in ((f"ideal:{f}", "LABEL=MODEL_FILE"), ("ideal=/nope.pt", "does not exist"), ("", "no models")):
+        with pytest.raises(ValueError, match=msg):
+            parse_models(bad)
+    assert main(["experiment", "sensing", "--in-process", "--compare-models", "x=/nope.pt"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not exist" in err[0]
+
+
+def test_compare_models_report_holds_every_row(tmp_path):
+    from dpm_ros.experiments.sensing_training import write
+
+    fy = {"nrmse": 0.05, "r2": 0.9}
+    res = {"models": {"ideal": {"file": "a.pt", "threshold": 1e5}, "consumer_ins": {"file": "b.pt", "threshold": 9e4}},
+           "estimation": {f"{m}/{p}": {"model": m, "preset": p, "latent_fy": {"front": fy, "rear": fy}, "auc": 0.8,
+                                       "dry_false_alarm": 0.3, "low_detect": 0.7}
+                          for m in ("ideal", "consumer_ins") for p in ("ideal", "consumer_ins")},
+           "closed_loop": [{"model_label": "consumer_ins", "preset": "consumer_ins", "mu": 0.4, "laps_completed": 1,
+                            "laps_total": 1, "left_track": False, "rmse": 0.4, "mean_speed": 6.5,
+                            "mean_speed_ratio": 0.73}],
+           "settings": {"presets": ["ideal", "consumer_ins"], "mu": [0.4], "laps": 1, "seed": 0}}
+    write(res, tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    assert text.count("| ideal | consumer_ins |") == 1 and text.count("| consumer_ins | ideal |") == 1
+    assert "| consumer_ins | consumer_ins | 0.4 | 1/1 | 0.400 | 6.50 (73 %) |" in text
