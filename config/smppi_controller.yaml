@@ -40,6 +40,7 @@ smppi_controller:
     seed: 0                       # seed of the sampling noise
     threads: 1                    # torch intra-op threads (0: torch default)
     compile: true                 # torch.compile the model step at start-up (≈5× faster; falls back to eager if it fails)
+    rollout: torch                # torch: the model step by step (CPU or CUDA); fast: the blocked CPU kernel (dpm_ros/mppi/fast_rollout.py, falls back to torch with one WARN)
     wait_for_risk: true            # risk_aware: answer only with the estimate of the same stamp (lockstep)
     risk_timeout: 0.5              # [s sim] risk_aware without waiting: older estimates count as missing
     risk_hold: 5.0                 # [s sim] risk_aware without waiting: across a gap in the odometry (lost link) the last estimate is held this long from its stamp, then v_min; 0: never

@@ -7,6 +7,10 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 
+#: how SMPPI rolls its samples out: the torch model step by step, or the blocked CPU kernel
+ROLLOUTS = ("torch", "fast")
+
+
 @dataclass(frozen=True)
 class SMPPIConfig:
     """Horizon, sampling and bounds of :class:`~dpm_ros.mppi.smppi.SMPPI`.
@@ -31,6 +35,7 @@ class SMPPIConfig:
     device: str = "cpu"
     dtype: str = "float32"
     threads: int = 0                      # torch intra-op threads (0: leave as is)
+    rollout: str = "torch"                # "torch" (any device) or "fast" (CPU kernel, dpm_ros.mppi.fast_rollout)
 
     def __post_init__(self) -> None:
         def pos(name: str, v: Any) -> None:
@@ -55,6 +60,10 @@ class SMPPIConfig:
             raise ValueError(f"control_cost must be ≥ 0, got {self.control_cost!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"dtype must be float32 or float64, got {self.dtype!r}")
+        if self.rollout not in ROLLOUTS:
+            raise ValueError(f"rollout must be one of {ROLLOUTS}, got {self.rollout!r}")
+        if self.rollout == "fast" and not str(self.device).startswith("cpu"):
+            raise ValueError(f"rollout 'fast' is CPU-only (device {self.device!r}); use rollout 'torch' there")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

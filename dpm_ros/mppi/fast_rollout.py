@@ -177,10 +177,10 @@ class FastRollout:
         self.kind = 1 if hasattr(model, "coefficients") else 0
         with torch.no_grad():
             layers = [m for m in model.trunk.hidden if isinstance(m, torch.nn.Linear)] + [model.trunk.out]
-            self._w = [layer.weight.detach().to("cpu", dtype).contiguous() for layer in layers]
-            self._b = [layer.bias.detach().to("cpu", dtype).contiguous() for layer in layers]
-            self._mean = model.input_norm.mean.detach().to("cpu", dtype).contiguous()
-            self._std = model.input_norm.std.detach().to("cpu", dtype).contiguous()
+            self._w = [layer.weight.detach().to("cpu", dtype).clone().contiguous() for layer in layers]
+            self._b = [layer.bias.detach().to("cpu", dtype).clone().contiguous() for layer in layers]
+            self._mean = model.input_norm.mean.detach().to("cpu", dtype).clone().contiguous()
+            self._std = model.input_norm.std.detach().to("cpu", dtype).clone().contiguous()
             self._p = torch.zeros(P_SIZE, dtype=torch.float64)
             self._fill_constants(model, cfg)
         widths = [self._w[0].shape[1]] + [w.shape[0] for w in self._w]

@@ -62,6 +62,8 @@ DEFAULTS: dict[str, tuple[Any, str, str]] = {
     "seed": (_S.seed, "seed of the sampling noise", ""),
     "threads": (1, "torch intra-op threads (0: torch default)", ""),
     "compile": (True, "torch.compile the model step at start-up (≈5× faster; falls back to eager if it fails)", ""),
+    "rollout": ("torch", "how the samples are rolled out: 'torch' (the model step by step, CPU or CUDA) or 'fast' "
+                "(the blocked CPU kernel of dpm_ros.mppi.fast_rollout; falls back to torch with one WARN)", ""),
 }
 
 
@@ -116,7 +118,7 @@ def smppi_config(v: dict[str, Any], device: str = "cpu") -> SMPPIConfig:
                        smoothness=(float(v["smooth_steer_rate"]), float(v["smooth_accel"])),
                        steer_limit=steer_limit, steer_rate_limit=steer_rate_limit,
                        accel_limit=float(v["accel_limit"]), speed_max=float(v["speed_max"]), seed=int(v["seed"]),
-                       threads=int(v["threads"]), device=device)
+                       threads=int(v["threads"]), device=device, rollout=str(v.get("rollout", "torch")))
 
 
 def anytime_policy(v: dict[str, Any], deadline_s: float):

@@ -19,6 +19,7 @@ previous plan shifted by one step (``PlanResult.fallback = "infeasible"``, count
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass, field
@@ -79,6 +80,8 @@ class SMPPI:
         self.smooth = torch.tensor(cfg.smoothness, **kw)
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.infeasible = 0                       # iterations with no finite cost (previous plan kept)
+        self._fast, self.rollout_note = _fast_rollout(self.model, cfg, self.dtype)
+        self.rollout_path = "torch" if self._fast is None else "fast"
         self.reset()
 
     def reset(self, u_prev: tuple[float, float] = (0.0, 0.0)) -> None:
@@ -114,7 +117,7 @@ class SMPPI:
         eps = v - self.V
         u = self.integrate(v)
         with self._model_lock:
-            traj = rollout(self.model, history, pose, u, cfg.dt)
+            traj = self._roll(history, pose, u)
         ctx = CostContext(v_ref=float(v_ref))
         cost = self.costs(traj, ctx) + (self.smooth * v ** 2).sum(dim=(1, 2))
         if cfg.control_cost > 0:
@@ -147,8 +150,33 @@ class SMPPI:
         result.seconds = time.perf_counter() - t0
         return result
 
+    def _roll(self, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor) -> Trajectories:
+        """The rollout of ``actions`` (K, T, 2): the fast kernel (``rollout: fast``) or the torch model."""
+        if self._fast is not None:
+            return self._fast(history, pose, actions, self.config.dt)
+        return rollout(self.model, history, pose, actions, self.config.dt)
+
     def _predictor(self, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor) -> Callable[[], torch.Tensor]:
         def predict() -> torch.Tensor:
             with self._model_lock, torch.no_grad():
-                return rollout(self.model, history, pose, actions[None], self.config.dt).stacked()[0]
+                return self._roll(history, pose, actions[None]).stacked()[0]
         return predict
+
+
+def _fast_rollout(model: Dynamics, cfg: SMPPIConfig, dtype: torch.dtype):
+    """(the fast rollout or None, why it was not taken or None) for ``cfg.rollout``.
+
+    ``rollout: fast`` on a model or machine the kernel cannot serve (another model class or
+    physics option, no C++ compiler) keeps the torch rollout and says why in one WARN line
+    (``SMPPI.rollout_note``); the plan's floats are the same either way within float rounding.
+    """
+    if cfg.rollout != "fast":
+        return None, None
+    from dpm_ros.mppi.fast_rollout import FastRollout, FastRolloutError
+
+    try:
+        return FastRollout(model, dtype, threads=cfg.threads), None
+    except FastRolloutError as err:
+        note = f"rollout 'fast' not available ({err}); using the torch rollout"
+        logging.getLogger("dpm_ros").warning(note)
+        return None, note
