@@ -61,8 +61,8 @@ def compare_models(models: dict[str, str], presets, mus, laps: int, out_dir: Pat
                                                  **{k: r["filters"]["0"][k] for k in ("auc", "dry_false_alarm",
                                                                                       "low_detect")}}
     write(res, out_dir)
-    runs = [(label, SensingRun(p, "circle", float(mu), laps, 0.0, seed, 0.0, path))
-            for mu in sorted(mus) for label, path in models.items() for p in presets]
+    runs = [(label, SensingRun(p, "circle", float(mu), laps, 0.0, seed, 0.0, path))     # the models side by side
+            for mu in sorted(mus) for p in presets for label, path in models.items()]
     for label, run in tqdm(runs, desc="closed loop", unit="run"):
         r = drive_dpmr(run)
         save_log(out_dir / "runs" / f"{label}_{run.preset}_mu{run.mu}.csv", r)
