@@ -36,6 +36,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--no-peer", action="store_true", help="skip pytorch_mppi (pip install pytorch-mppi)")
     c.add_argument("--latency-K", type=int, default=2048,
                    help="also measure state -> command latency over the lockstep graph at this K (0: skip)")
+    c.add_argument("--fast", action="store_true",
+                   help="also the fast rollout's rows (rollout: fast vs torch vs pytorch_mppi vs the FLOP bound, "
+                        "interleaved repeats, at 1 thread and --threads)")
+    c.add_argument("--fast-only", action="store_true", help="only the fast rollout's rows (implies --fast)")
+    c.add_argument("--repeats", type=int, default=9, help="--fast: interleaved repeats per row (median reported)")
     c.add_argument("--json", type=Path, default=None)
     c.add_argument("--report", type=Path, default=None,
                    help="also write a README (Markdown table of the figures, command, git) to this file")
@@ -88,8 +93,24 @@ def run_controller(args: argparse.Namespace) -> int:
 
         if not torch.cuda.is_available():
             raise RuntimeError("--device cuda: torch sees no CUDA device")
-    res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
-                    latency_k=args.latency_K or None, devices=args.device)
+    if args.fast_only:
+        import os
+        import platform
+
+        import torch
+
+        res = {"rows": [], "estimator_ms": None, "latency": None,
+               "machine": {"processor": platform.processor() or platform.machine(), "torch": str(torch.__version__),
+                           "threads": args.threads, "gemm_gflops": None, "cpus": os.cpu_count(),
+                           "load_1min_before": os.getloadavg()[0]}}
+    else:
+        res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
+                        latency_k=args.latency_K or None, devices=args.device)
+    if args.fast or args.fast_only:
+        from dpm_ros.mppi.bench_fast import fast_rows
+
+        res["fast_rows"] = fast_rows(args.K, args.T, tuple(sorted({1, args.threads})), repeats=args.repeats,
+                                     compile_=not args.eager, peer=peer)
     from dpm_ros.provenance import command_line, git_commit
 
     res["command"], res["git"] = command_line(), git_commit()

@@ -125,6 +125,11 @@ def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int,
     ``compile_`` it is compiled like our model step, so the figures compare the SMPPI
     implementations, not eager against compiled torch.
     """
+    return _time(pytorch_mppi_command(settings, track, model, k, t, compile_), iters)
+
+
+def pytorch_mppi_command(settings: dict, track, model, k: int, t: int, compile_: bool):
+    """One ``pytorch_mppi.SMPPI.command()`` on the benchmark's problem, as a callable (no grad)."""
     from pytorch_mppi import SMPPI
 
     from dpm_ros.mppi.controller import COMPILE_OPTIONS
@@ -149,8 +154,10 @@ def bench_pytorch_mppi(settings: dict, track, model, k: int, t: int, iters: int,
                 action_min=torch.tensor([-steer_limit, 0.0]),
                 action_max=torch.tensor([steer_limit, settings["speed_max"]]),
                 w_action_seq_cost=1.0, delta_t=0.1)
-    with torch.no_grad():
-        return _time(lambda: ctl.command(s0), iters)
+    def command():
+        with torch.no_grad():
+            return ctl.command(s0)
+    return command
 
 
 def bench_history() -> torch.Tensor:

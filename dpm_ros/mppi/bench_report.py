@@ -31,11 +31,18 @@ def write_controller_report(res: dict, path: Path, notes: str = "") -> Path:
     m = res["machine"]
     L = ["# Controller benchmark: ms per SMPPI iteration", "",
          "Produced by the command below; the JSON next to it holds every number. Do not edit by hand.", "",
-         "```", res.get("command", "?"), "```", "", f"git: `{res.get('git', '?')}`", "",
-         f"CPU `{m['processor']}`, torch {m['torch']}, {m['threads']} threads, measured GEMM rate "
-         f"{m['gemm_gflops']:.0f} GFLOP/s (the FLOP bound is the MLP's GEMM work at that rate).  Median of the timed "
-         "iterations; pytorch_mppi's SMPPI optimises the same problem (shipped DPM, same critics, K, T) in the same run.",
-         "", *controller_table(res), "", f"Estimator step (one DPM latent read-out): {res['estimator_ms']:.2f} ms.", ""]
+         "```", res.get("command", "?"), "```", "", f"git: `{res.get('git', '?')}`", ""]
+    if res.get("rows"):
+        L += _main_section(res, m)
+    if res.get("fast_rows"):
+        from dpm_ros.mppi.bench_fast import fast_table
+
+        L += ["## The fast rollout (`rollout: fast`), interleaved with its peers", "",
+              "Each repeat times one SMPPI iteration of each candidate and one GEMM-rate sample back to back "
+              "(rotating order); ms are medians, the ratios medians of the per-repeat ratios, so a load that "
+              "drifts during the run moves all terms together.  torch: our torch rollout with the compiled "
+              "model step; pytorch_mppi with our compiled dynamics; FLOP bound: the MLP's GEMM work at the "
+              "GEMM rate of the same repeats.", "", *fast_table(res["fast_rows"]), ""]
     lat = res.get("latency")
     if lat:
         L += [f"State → command over DDS (lockstep graph with the estimator, DPM-R, K = {lat['K']}, controller threads "
@@ -46,3 +53,10 @@ def write_controller_report(res: dict, path: Path, notes: str = "") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(L))
     return path
+
+
+def _main_section(res: dict, m: dict) -> list[str]:
+    return [f"CPU `{m['processor']}`, torch {m['torch']}, {m['threads']} threads, measured GEMM rate "
+         f"{m['gemm_gflops']:.0f} GFLOP/s (the FLOP bound is the MLP's GEMM work at that rate).  Median of the timed "
+         "iterations; pytorch_mppi's SMPPI optimises the same problem (shipped DPM, same critics, K, T) in the same run.",
+            "", *controller_table(res), "", f"Estimator step (one DPM latent read-out): {res['estimator_ms']:.2f} ms.", ""]
