@@ -8,12 +8,13 @@ died while the car drives on, wrong across a short outage of the planner's input
   while it is at most ``timeout_ns`` older than the state planned on, then it is missing — as before.
 * **no odometry either** (a lost link, the planner host stalled): nothing new is known about the
   road, and the car, cut off from its planner, ran the vehicle's safe stop.  When odometry returns,
-  the estimator needs a period or two to answer it; meanwhile the last estimate from before the gap
-  is **held** — if it was fresh when the gap began and at most ``hold_ns`` old — and for at most
-  ``timeout_ns`` after the first state after the gap (the estimator's own grace).  An outage longer
-  than ``hold_ns`` ends in v_min, the cautious fallback.
+  the estimator first works through the backlog reliable QoS delivers (up to 10 s of queued states,
+  answered in order: over a second on a loaded CPU, measured) while the controller answers only the
+  newest; meanwhile the newest estimate is **held** — if it was fresh when the gap began — while it
+  is at most ``hold_ns`` older than the state planned on.  An outage longer than ``hold_ns``, or an
+  estimator that does not catch up within it, ends in v_min, the cautious fallback.
 
-The first plan of a timeline waits (:meth:`may_plan`) for the first estimate, at most ``first_wait_ns``.
+The first plan of a timeline waits (:meth:`may_plan`) for a fresh estimate, at most ``first_wait_ns``.
 A gap is odometry stamps more than ``timeout_ns`` apart.  No ROS import; the node feeds it
 (``smppi_controller``, parameters ``risk_timeout`` and ``risk_hold``; msg_docs/smppi_controller.md).
 """
@@ -45,6 +46,7 @@ class RiskHold:
         self._gap: tuple[int, int] | None = None            # (last stamp before, first stamp after) the newest gap
         self._first_ns: int | None = None                   # first odometry stamp of this timeline
         self.held = 0                                       # plans that used a held estimate
+        self.started = False                                # may_plan said yes once: the first plan is made
 
     def on_estimate(self, ns: int, delta_c_alpha: float) -> None:
         if self.estimate is None or ns >= self.estimate[0]:
@@ -61,12 +63,15 @@ class RiskHold:
             self._odom_ns = ns
 
     def may_plan(self, ns: int) -> bool:
-        """Before the first plan: wait for the estimator's first ΔCα (it answers the same odometry, but
+        """Before the first plan: wait for a fresh ΔCα from the estimator (it answers the same odometry, but
         its first answer comes after its own discovery of the simulator and first forward pass: over
         1 s wall at a load of 10 on 2 cores, measured), at most ``first_wait_ns`` from the first state;
         then plan (v_min if still none).  A first plan at v_min holds v_ref down for
-        (v_ref − v_min) / rise seconds."""
-        return self.estimate is not None or self._first_ns is None or int(ns) - self._first_ns > self.first_wait_ns
+        (v_ref − v_min) / rise seconds.  Once it said yes it says yes until :meth:`reset`."""
+        if not self.started:
+            self.started = (self.classify(ns) != MISSING or self._first_ns is None
+                            or int(ns) - self._first_ns > self.first_wait_ns)
+        return self.started
 
     def classify(self, ns: int) -> str:
         """FRESH, HELD or MISSING for a plan on the state at ``ns``."""
@@ -76,9 +81,8 @@ class RiskHold:
         if ns - est_ns <= self.timeout_ns:
             return FRESH
         gap = self._gap
-        if (gap is not None and gap[0] - est_ns <= self.timeout_ns      # it was fresh when the gap began
-                and ns - gap[1] <= self.timeout_ns and ns - est_ns <= self.hold_ns):
-            return HELD
+        if gap is not None and gap[0] - est_ns <= self.timeout_ns and ns - est_ns <= self.hold_ns:
+            return HELD                         # fresh when the gap began (or made during it), not too old
         return MISSING
 
     def value(self, ns: int) -> float:

@@ -314,8 +314,9 @@ class SmppiControllerNode(Node):
             return
         if verdict.admitted:
             self.risk_hold.on_estimate(ns, d)
-            first, self._first_state = self._first_state, None
-            if first is not None:             # the first plan waited for this estimate
+            first = self._first_state
+            if first is not None and self.risk_hold.may_plan(first[1].t_ns):   # the first plan waited for it
+                self._first_state = None
                 self.loop.on_state(first[1].t_ns, first[1])
         if self.wait_for_risk:
             self._risk.put(ns, d)
@@ -367,8 +368,9 @@ class SmppiControllerNode(Node):
                         return
                     if self._first_state is not None:
                         self._first_state = None
-                        self.get_logger().warning("no ΔCα within risk_first_wait of the first odometry: first "
-                                                  "plan at v_min")
+                        if self.risk_hold.classify(ns) == "missing":
+                            self.get_logger().warning("no ΔCα within risk_first_wait of the first odometry: "
+                                                      "first plan at v_min")
                 self.loop.on_state(ns, state)
             elif verdict is not Verdict.REPEAT:
                 self.core.fallbacks["non_finite_input"] += 1     # the loop keeps its plan shifted, then stops

@@ -39,16 +39,21 @@ def test_a_short_outage_holds_the_last_estimate_until_the_estimator_answers_agai
     assert h.classify(12 * S) == HELD and h.value(12 * S) == 2000.0
     h.on_odometry(12 * S + DT)
     assert h.value(12 * S + DT) == 2000.0 and h.held == 2
+    h.on_estimate(9 * S, 900.0)                             # an older one, late: ignored
+    assert h.value(12 * S + DT) == 2000.0
+    h.on_estimate(11 * S, 700.0)          # the estimator works through the backlog of the outage
+    assert h.classify(12 * S + DT) == HELD and h.value(12 * S + DT) == 700.0
     h.on_estimate(12 * S + DT, 500.0)
     assert h.classify(12 * S + DT) == FRESH and h.value(12 * S + DT) == 500.0
 
 
-def test_the_hold_is_bounded_after_the_gap_and_by_the_estimates_age():
+def test_the_hold_is_bounded_by_the_estimates_age():
     h = RiskHold(timeout_ns=S // 2, hold_ns=5 * S)
     _drive(h, 0, 10 * S)
-    _drive(h, 12 * S, 12 * S + 6 * DT, estimates=False)   # back, but the estimator stays silent
-    assert h.classify(12 * S + 5 * DT) == HELD
-    assert h.classify(12 * S + 6 * DT) == MISSING          # its grace after the gap is risk_timeout
+    _drive(h, 12 * S, 15 * S, estimates=False)             # back, but the estimator stays silent
+    assert h.classify(15 * S) == HELD                       # 5 s after the last estimate
+    h.on_odometry(15 * S + DT)
+    assert h.classify(15 * S + DT) == MISSING               # risk_hold from its stamp: v_min
     long = RiskHold(timeout_ns=S // 2, hold_ns=5 * S)
     _drive(long, 0, 10 * S)
     long.on_odometry(16 * S)                                # a 6 s outage > risk_hold: cautious
@@ -73,6 +78,16 @@ def test_the_first_plan_waits_for_the_first_estimate_at_most_first_wait():
     assert not h.may_plan(0)
     h.on_estimate(0, 100.0)
     assert h.may_plan(0) and h.value(0) == 100.0
+    lagging = RiskHold(timeout_ns=S // 2, hold_ns=5 * S, first_wait_ns=2 * S)
+    lagging.on_estimate(0, 100.0)                            # one early estimate, then none
+    for ns in range(0, 10 * DT, DT):
+        lagging.on_odometry(ns)
+    assert not lagging.may_plan(9 * DT)                     # it is stale: still waiting for a fresh one
+    lagging.on_estimate(8 * DT, 50.0)
+    assert lagging.may_plan(9 * DT) and lagging.value(9 * DT) == 50.0
+    for ns in range(10 * DT, 21 * DT, DT):                   # later the estimator lags: the loop plans on
+        lagging.on_odometry(ns)
+    assert lagging.may_plan(20 * DT) and lagging.value(20 * DT) == math.inf
     silent = RiskHold(timeout_ns=S // 2, hold_ns=5 * S, first_wait_ns=S // 2)
     for ns in range(0, 6 * DT, DT):
         silent.on_odometry(ns)
