@@ -39,6 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mu", type=_floats, default=None, help="friction study's circle μ (default 0.6,0.5,0.45); "
                    "closed-loop-quality: the replayed runs' μ (default 0.5)")
     p.add_argument("--laps", type=int, default=3, help="circle laps per closed-loop run")
+    p.add_argument("--closed-loop-seeds", type=_ints, default=None,
+                   help="friction/speed: the seeds whose models drive the circle (default: every seed; "
+                        "training and open loop always use every seed)")
     p.add_argument("--samples", type=int, default=None, help="SMPPI K for every controller alike (default: the yaml's)")
     p.add_argument("--replay-steps", type=int, default=300, help="closed-loop-quality: control steps replayed")
     p.add_argument("--notes", type=Path, default=None, help="Markdown appended to the README as 'Notes' (the reading)")
@@ -89,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
             ctx.minutes = list(args.minutes)
         if args.mu:
             ctx.circle_mu = list(args.mu)
+        if args.closed_loop_seeds is not None:
+            ctx.closed_loop_seeds = list(args.closed_loop_seeds)
         if args.study == "closed-loop-quality":
             from dpm_ros.experiments.generalization_studies import closed_loop_quality
 
@@ -97,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
             rows = run_study(args.study, ctx)
         doc = rep.merge_rows(doc, args.study, rows, {"command": command_line(args.argv), "git": git_commit(), "epochs": cfg.train.epochs,
                                                      "seeds": ctx.seeds, "controller_overrides": overrides,
-                                                     "laps": args.laps})
+                                                     "laps": args.laps, "closed_loop_seeds": ctx.closed_loop_seeds})
         args.out.mkdir(parents=True, exist_ok=True)
         import json
 

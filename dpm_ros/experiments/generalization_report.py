@@ -353,8 +353,9 @@ def write_report(out: Path, doc: dict, settings_text: str, notes: str = "") -> P
     sections = [data_efficiency_section(d, out), extrapolation_section(d, out, "friction"),
                 extrapolation_section(d, out, "speed"), quality_section(d, out)]
     done = sorted(d.get("studies", {}))
-    per = "\n".join(f"- `{k}`: epoch budget {v.get('epochs')}, seeds {v.get('seeds')}, circle laps per run {v.get('laps')}, "
-                    f"controller overrides {v.get('controller_overrides')}, git {v.get('git')}"
+    per = "\n".join(f"- `{k}`: epoch budget {v.get('epochs')}, seeds {v.get('seeds')}, circle laps per run {v.get('laps')}"
+                    + (f", circle driven by seeds {v['closed_loop_seeds']} only" if v.get("closed_loop_seeds") is not None else "")
+                    + f", controller overrides {v.get('controller_overrides')}, git {v.get('git')}"
                     for k, v in sorted(d.get("studies", {}).items()))
     text = ("# Generalization study: when does the physics prior pay off? (issue [I])\n\n"
             "Produced by the commands below (`results.json`: one row per {experiment, model, seed, data_minutes, "

@@ -43,6 +43,10 @@ class StudyContext:
     laps: int = 3
     controller_overrides: dict = field(default_factory=lambda: {"compile": False})
     progress: bool = True
+    closed_loop_seeds: list[int] | None = None    # seeds that drive the circle (None: every seed)
+
+    def drives(self, seed: int) -> bool:
+        return self.closed_loop_seeds is None or seed in self.closed_loop_seeds
 
     def rows_path(self, study: str, key: str) -> Path:
         return self.work / "rows" / study / f"{key}.json"
@@ -145,15 +149,22 @@ def friction(ctx: StudyContext, low_mu_drive: list | None = None) -> list[dict]:
     sets += [g.EvalSet("drive_mu0.4-0.6", wl)] + g.friction_sets(
         "drive", wl, [("mu0.4", 0.35, 0.45), ("mu0.5", 0.45, 0.55), ("mu0.6", 0.55, 0.65)], open_loop=True)
     high = g.filter_episodes(ctx.train_episodes, mu_min=0.7)
-    rows = []
+    rows, restricted = [], {}
     for seed in _bar(list(ctx.seeds), "friction", ctx.progress):
         order = g.nested_order(high, seed)
-        r, trained = _train_and_eval(ctx, "friction", "mu>=0.7", order, seed, sets)
+        r, restricted[seed] = _train_and_eval(ctx, "friction", "mu>=0.7", order, seed, sets)
         rows += r
         full = g.nested_order(ctx.train_episodes, seed)
         r, _ = _train_and_eval(ctx, "friction", f"all_{_total(full, ctx):g}min_order{seed}", full, seed, sets)
         rows += r
-        rows += _closed_loop_rows(ctx, "friction", trained, seed, ctx.circle_mu)
+    return rows + _circles(ctx, "friction", restricted, ctx.circle_mu)
+
+
+def _circles(ctx: StudyContext, study: str, trained: dict, mus: list[float]) -> list[dict]:
+    """Closed loop after every seed's training and open-loop rows (those are kept if the drives run out of time)."""
+    rows = []
+    for seed in _bar([s for s in ctx.seeds if ctx.drives(s)], f"{study} circle", ctx.progress):
+        rows += _closed_loop_rows(ctx, study, trained[seed], seed, mus)
     return rows
 
 
@@ -223,15 +234,14 @@ def speed(ctx: StudyContext) -> list[dict]:
     sets = speed_sets(ctx)
     low = g.speed_capped(g.filter_episodes(ctx.train_episodes, maneuvers=list(SPEED_KEPT)), SPEED_CAP,
                          dt=ctx.cfg.dataset.dt)
-    rows = []
+    rows, restricted = [], {}
     for seed in _bar(list(ctx.seeds), "speed", ctx.progress):
-        r, trained = _train_and_eval(ctx, "speed", SPEED_CONDITION, g.nested_order(low, seed), seed, sets)
+        r, restricted[seed] = _train_and_eval(ctx, "speed", SPEED_CONDITION, g.nested_order(low, seed), seed, sets)
         rows += r
         full = g.nested_order(ctx.train_episodes, seed)
         r, _ = _train_and_eval(ctx, "speed", f"all_{_total(full, ctx):g}min_order{seed}", full, seed, sets)
         rows += r
-        rows += _closed_loop_rows(ctx, "speed", trained, seed, [1.0, 0.5])
-    return rows
+    return rows + _circles(ctx, "speed", restricted, [1.0, 0.5])
 
 
 # ---------------------------------------------------------------- 4. closed-loop model quality

@@ -147,3 +147,25 @@ def test_extrapolation_report_tables_bars_and_laps(tmp_path: Path):
     assert "drive_mu0.4 rmse_vy: FF-NN lower" in text                              # the FF-NN's win is said
     assert (tmp_path / "friction_bars.png").stat().st_size > 1000
     assert (tmp_path / "friction_closed_loop_laps.png").stat().st_size > 1000
+
+
+def test_friction_trains_every_seed_before_driving_and_drives_only_the_chosen_seeds(monkeypatch, tmp_path):
+    """Open-loop rows of all seeds come first (kept if the circle runs are cut short); --closed-loop-seeds."""
+    from dpm_ros.experiments import generalization_studies as gs
+
+    calls = []
+    monkeypatch.setattr(gs, "validation_sets", lambda ctx: [])
+    monkeypatch.setattr(gs, "_train_and_eval", lambda ctx, study, cond, eps, seed, sets:
+                        (calls.append(("train", cond.split("_order")[0], seed)) or [], {"seed": seed}))
+    monkeypatch.setattr(gs, "_closed_loop_rows", lambda ctx, study, trained, seed, mus:
+                        calls.append(("drive", trained["seed"], tuple(mus))) or [])
+    eps = [_fake(f"{i:03d}_zigzag", "zigzag", mu) for i, mu in enumerate((0.5, 0.7, 1.0))]
+    ctx = StudyContext(eps, eps, load_training_config(None), None, tmp_path, [0, 1, 2], {}, progress=False,
+                       closed_loop_seeds=[1])
+    gs.friction(ctx, low_mu_drive=eps)
+    assert [c for c in calls if c[0] == "drive"] == [("drive", 1, (0.6, 0.5, 0.45))]
+    assert calls[-1][0] == "drive" and sum(c[0] == "train" for c in calls) == 6
+    calls.clear()
+    ctx.closed_loop_seeds = None
+    gs.speed(ctx)
+    assert [c[1] for c in calls if c[0] == "drive"] == [0, 1, 2] and calls[6][0] == "drive"
