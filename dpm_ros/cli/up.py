@@ -54,6 +54,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--namespace", default=None, metavar="NS",
                    help="put every node under this ROS namespace (several cars on one domain: /car1/vehicle/odom, "
                         "its own clock /car1/clock; /diagnostics stays global)")
+    p.add_argument("--enclaves", default=None, metavar="ROOT",
+                   help="SROS2: run each node in the enclave ROOT/<node> (--enclave ros argument; the shipped "
+                        "policy's root is /dpm_ros); the keystore comes from ROS_SECURITY_* (msg_docs/deploying.md)")
     p.add_argument("--set", action="append", default=None, metavar="NODE.PARAM=VALUE",
                    help="a node parameter for this run, e.g. smppi_controller.samples=512 or "
                         "dpm_estimator.c_alpha_threshold=90000 (repeatable; wins over --params-file)")
@@ -78,7 +81,7 @@ def load_up_config(path: Path | None) -> dict:
         raise ValueError(f"run settings {path} do not exist")
     doc = yaml.safe_load(path.read_text()) or {}
     known = {"track", "mu", "controller", "mode", "record", "duration", "controller_params", "external",
-             "interface", "model", "respawn", "namespace"}
+             "interface", "model", "respawn", "namespace", "enclaves"}
     unknown = set(doc) - known
     if unknown:
         raise ValueError(f"{path}: unknown keys {sorted(unknown)} (known: {sorted(known)})")
@@ -92,6 +95,7 @@ def settings_from(cfg: dict):
                          model=str(cfg.get("model") or ""), interface=str(cfg.get("interface") or ""),
                          external=bool(cfg.get("external", False)), record=str(cfg.get("record") or ""),
                          mode=str(cfg.get("mode") or "realtime"), namespace=str(cfg.get("namespace") or ""),
+                         enclaves=str(cfg.get("enclaves") or ""),
                          controller_params=dict(cfg.get("controller_params") or {}))
 
 
@@ -260,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
     for key in ("track", "mu", "controller", "mode", "duration"):
         if getattr(args, key) is not None:
             cfg[key] = getattr(args, key)
-    for key in ("record", "interface", "model", "namespace"):
+    for key in ("record", "interface", "model", "namespace", "enclaves"):
         if getattr(args, key) is not None:
             cfg[key] = str(getattr(args, key))
     if args.external:
@@ -324,7 +328,7 @@ def run(args: argparse.Namespace) -> int:
                                        params_files=scoped_files(settings, [config_file("vehicle_simulator.yaml")],
                                                                  graph.log_dir),
                                        params={**sim, **settings.node_params.get("vehicle_simulator", {})},
-                                       **placement(settings))
+                                       **placement(settings, "vehicle_simulator"))
                 print(f"up: started vehicle_simulator (pid {sim_proc.pid})")
                 finishers = ("vehicle_simulator",)     # its clean exit at max_duration ends the run
             t_end = time.monotonic() + duration if settings.external and duration > 0 and not sim_clock else None

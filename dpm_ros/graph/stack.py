@@ -29,6 +29,9 @@ class StackSettings:
     node_params: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: ROS namespace of every node ('' = root): several cars on one domain, ``/car1/vehicle/odom`` ...
     namespace: str = ""
+    #: SROS2 enclave root ('' = none): each node runs with ``--enclave <root>/<node>`` (the enclaves of
+    #: config/sros2/dpm_ros.policy.xml under the root /dpm_ros; msg_docs/deploying.md)
+    enclaves: str = ""
 
     def __post_init__(self) -> None:
         if self.controller not in ("dpmr", "dpm", "ffnn"):
@@ -38,6 +41,10 @@ class StackSettings:
         if self.mode not in ("realtime", "lockstep"):
             raise ValueError(f"mode must be realtime or lockstep, got {self.mode!r}")
         object.__setattr__(self, "namespace", normalize_namespace(self.namespace))
+        try:
+            object.__setattr__(self, "enclaves", normalize_namespace(self.enclaves))
+        except ValueError as err:
+            raise ValueError(f"enclave root: {err}") from None
 
 
 def normalize_namespace(ns: str) -> str:
@@ -52,16 +59,20 @@ def normalize_namespace(ns: str) -> str:
     return "/" + ns
 
 
-def placement(settings: StackSettings) -> dict[str, Any]:
-    """``graph.start`` arguments that put a node under the stack's namespace.
+def placement(settings: StackSettings, node: str = "") -> dict[str, Any]:
+    """``graph.start`` arguments that put ``node`` under the stack's namespace (and, with an enclave
+    root, in its SROS2 enclave ``<root>/<node>``: the ``--enclave`` ros argument).
 
     The car's clock goes with it: ``/clock`` (absolute, what rclpy's TimeSource reads) is remapped
     to ``<ns>/clock``, so two simulators in lockstep on one domain each drive their own sim time
     instead of interleaving two clocks on one topic.  ``/diagnostics``, ``/rosout`` and
     ``/parameter_events`` stay global (ROS convention: one aggregator, one log)."""
-    if not settings.namespace:
-        return {}
-    return {"namespace": settings.namespace, "remaps": {"/clock": f"{settings.namespace}/clock"}}
+    out: dict[str, Any] = {}
+    if settings.enclaves and node:
+        out["ros_args"] = ("--enclave", f"{settings.enclaves}/{node}")
+    if settings.namespace:
+        out.update(namespace=settings.namespace, remaps={"/clock": f"{settings.namespace}/clock"})
+    return out
 
 
 def scoped_files(settings: StackSettings, files: list, out_dir: Any) -> list:
@@ -173,25 +184,27 @@ def start_stack(graph: Any, settings: StackSettings, *, recorder_params: dict[st
 
     iface = interface_of(settings)
     check_namespaced(settings, iface)
-    at = placement(settings)
+    def at(node: str) -> dict[str, Any]:
+        return placement(settings, node)
+
     procs = {}
     if settings.record:
         procs["bag_recorder"] = graph.start(
-            "bag_recorder", params_files=scoped_files(settings, [config_file("bag_recorder.yaml")], graph.log_dir), **at,
+            "bag_recorder", params_files=scoped_files(settings, [config_file("bag_recorder.yaml")], graph.log_dir), **at("bag_recorder"),
             params={"output": str(settings.record), "compression": "zstd",
                     "topics": recorded_topics(iface, settings.namespace),
                     **({"use_sim_time": iface.external.use_sim_time} if settings.external else {}),
                     **(recorder_params or {}), **settings.node_params.get("bag_recorder", {})})
     if pi_needed(settings, iface):
-        procs["pi_controller"] = graph.start("pi_controller", params_files=scoped_files(settings, [config_file("pi_controller.yaml")], graph.log_dir), **at,
+        procs["pi_controller"] = graph.start("pi_controller", params_files=scoped_files(settings, [config_file("pi_controller.yaml")], graph.log_dir), **at("pi_controller"),
                                              params={**pi_node_params(settings, iface),
                                                      **settings.node_params.get("pi_controller", {})})
     ctrl = {**controller_node_params(settings, iface), **settings.node_params.get("smppi_controller", {})}
     if ctrl.get("risk_aware"):
-        procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=scoped_files(settings, [config_file("dpm_estimator.yaml")], graph.log_dir), **at,
+        procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=scoped_files(settings, [config_file("dpm_estimator.yaml")], graph.log_dir), **at("dpm_estimator"),
                                              params={**estimator_node_params(settings, iface),
                                                      **settings.node_params.get("dpm_estimator", {})})
     procs["smppi_controller"] = graph.start(
         "smppi_controller", params_files=scoped_files(settings, [config_file("smppi_controller.yaml")], graph.log_dir),
-        params=ctrl, **at)
+        params=ctrl, **at("smppi_controller"))
     return procs
