@@ -11,7 +11,10 @@ controller on the planner host; DDS: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
 3. realtime on two hosts with the link cut (both veth ends down ``--cut-s`` s at ``--cut-at`` s sim):
    commands during the cut, the vehicle side's safe stop, the loop resuming.
 
-The controller runs uncompiled at ``--samples`` (a realtime plan must fit in 0.1 s on this CPU).
+The controller runs as shipped (config/smppi_controller.yaml: compiled model step, K = 1024, T = 30,
+in realtime the deadline-keeping K ladder down to 256); ``--samples`` / ``--horizon`` /
+``--no-compile`` override it.  The 1-min load average is recorded at the start, between the
+phases and at the end: realtime figures on a shared CPU depend on it.
 """
 
 from __future__ import annotations
@@ -31,8 +34,10 @@ def add_parser(bsub: argparse._SubParsersAction) -> None:
                         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("--laps", type=int, default=1, help="lockstep laps (default 1)")
     s.add_argument("--mu", type=float, default=0.5)
-    s.add_argument("--samples", type=int, default=128, help="SMPPI samples K (default 128)")
-    s.add_argument("--horizon", type=int, default=20, help="SMPPI horizon T (default 20)")
+    s.add_argument("--samples", type=int, default=None, help="SMPPI samples K (default: the shipped 1024)")
+    s.add_argument("--horizon", type=int, default=None, help="SMPPI horizon T (default: the shipped 30)")
+    s.add_argument("--no-compile", dest="compile", action="store_false",
+                   help="run the model step eager (default: compiled, as shipped)")
     s.add_argument("--realtime-seconds", type=float, default=30.0, help="[s sim] each realtime drive (default 30)")
     s.add_argument("--cut-at", type=float, default=10.0, help="[s sim] the link goes down (default 10)")
     s.add_argument("--cut-s", type=float, default=2.0, help="[s wall] down for this long (default 2)")
@@ -54,7 +59,9 @@ def run_multihost(args: argparse.Namespace) -> int:
         return 2
     domain = args.domain if args.domain is not None else pick_domain_id()
     logs = Path(args.log_dir or tempfile.mkdtemp(prefix="dpm_ros_multihost_"))
-    ctrl = {"model": "dpm", "risk_aware": True, "samples": args.samples, "horizon": args.horizon, "compile": False}
+    ctrl = {"model": "dpm", "risk_aware": True, "compile": bool(args.compile),
+            **({"samples": args.samples} if args.samples is not None else {}),
+            **({"horizon": args.horizon} if args.horizon is not None else {})}
     lock = SplitRun(mode="lockstep", mu=args.mu, laps=args.laps, max_time=40.0 * args.laps, controller=ctrl)
     rt = replace(lock, mode="realtime", laps=100, max_time=args.realtime_seconds)
     cut = replace(rt, cut_at=args.cut_at, cut_s=args.cut_s)
@@ -63,14 +70,21 @@ def run_multihost(args: argparse.Namespace) -> int:
                  "machine": {"processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
                              "load_1min_at_start": os.getloadavg()[0]}}
     t0 = time.monotonic()
-    print(f"bench multihost: lockstep on one host ({args.laps} lap(s), K={args.samples}) ...", flush=True)
+    loads = out["machine"]["load_1min"] = {}
+
+    def load(phase: str) -> None:
+        loads[phase] = round(os.getloadavg()[0], 2)
+
+    print(f"bench multihost: lockstep on one host ({args.laps} lap(s), {ctrl}) ...", flush=True)
     one, one_csv = run_one_host(lock, domain, logs / "lockstep_one")
     with HostPair.create() as hosts:
         out["hosts"] = {"vehicle": asdict(hosts.b), "planner": asdict(hosts.a), "routes_vehicle": hosts.b.routes(),
                         "routes_planner": hosts.a.routes()}
         print(f"bench multihost: lockstep on two hosts ({hosts.b.address} vehicle, {hosts.a.address} planner) ...",
               flush=True)
+        load("lockstep_one_done")
         two = run_two_hosts(lock, hosts, domain, logs / "lockstep_two")
+        load("lockstep_two_done")
         same_log = Path(one_csv).read_text() == Path(two["csv"]).read_text()
         out["lockstep"] = {"one_host": one, "two_hosts": two["summary"], "drive_logs_identical": same_log,
                            "equal": same_log and all(one[k] == two["summary"][k] for k in ("laps", "rmse_m", "steps"))}
@@ -79,7 +93,9 @@ def run_multihost(args: argparse.Namespace) -> int:
               f"equal: {out['lockstep']['equal']}", flush=True)
         print(f"bench multihost: realtime {args.realtime_seconds:g} s on one host and on two ...", flush=True)
         rt_one, _ = run_one_host(rt, domain, logs / "realtime_one")
+        load("realtime_one_done")
         rt_two = run_two_hosts(rt, hosts, domain, logs / "realtime_two")["summary"]
+        load("realtime_two_done")
         out["realtime"] = {"one_host": rt_one, "two_hosts": rt_two}
         for name, r in (("one host", rt_one), ("two hosts", rt_two)):
             lat = r["latency_ms"]
@@ -88,7 +104,10 @@ def run_multihost(args: argparse.Namespace) -> int:
                   f"mean {r['mean_speed']:.1f} m/s", flush=True)
         print(f"bench multihost: realtime on two hosts, link down {args.cut_s:g} s at {args.cut_at:g} s ...", flush=True)
         res = run_two_hosts(cut, hosts, domain, logs / "link_cut")
+        load("link_cut_done")
         out["link_cut"] = {**res["link_cut"], "summary": res["summary"]}
+        lc = out["link_cut"]
+        lc["recovered"] = bool(lc.get("fresh_commands_after_up", 0) > 0 and lc.get("left_track") is False)
         print("  " + ", ".join(f"{k} {v}" for k, v in res["link_cut"].items()), flush=True)
     out["namespaces_left"] = [n for n in _namespaces() if n in (out["hosts"]["vehicle"]["namespace"],
                                                                 out["hosts"]["planner"]["namespace"])]
@@ -99,7 +118,7 @@ def run_multihost(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=1) + "\n")
         print(f"bench multihost: wrote {args.json}")
-    ok = out["lockstep"]["equal"] and out["link_cut"].get("fresh_commands_after_up", 0) > 0
+    ok = out["lockstep"]["equal"] and out["link_cut"]["recovered"]
     return 0 if ok else 1
 
 

@@ -48,6 +48,7 @@ class SplitRun:
     estimator: dict | None = field(default_factory=dict)
     cut_at: float | None = None              # [s sim] the link goes down (two hosts only)
     cut_s: float = 2.0                       # [s wall] down for this long
+    sim_params: dict = field(default_factory=dict)   # vehicle_simulator parameters (e.g. speed_factor)
     startup_timeout: float = 300.0
 
 
@@ -80,7 +81,7 @@ def _loop_config(run: SplitRun, env: dict, log_dir: Path, **extra):
 
     return GraphLoopConfig(track=run.track, laps=run.laps, max_time=run.max_time, mu=run.mu,
                            controller=dict(run.controller), estimator=run.estimator, log_dir=log_dir, env=env,
-                           mode=run.mode, startup_timeout=run.startup_timeout, **extra)
+                           mode=run.mode, startup_timeout=run.startup_timeout, sim_params=dict(run.sim_params), **extra)
 
 
 def run_one_host(run: SplitRun, domain: int, log_dir: Path) -> tuple[dict, Path]:
@@ -88,9 +89,19 @@ def run_one_host(run: SplitRun, domain: int, log_dir: Path) -> tuple[dict, Path]
     from dpm_ros.experiments.graph_closed_loop import run_graph_closed_loop
 
     log_dir = Path(log_dir)
-    res = run_graph_closed_loop(_loop_config(run, dds_env(domain, None), log_dir))
+    diag = DiagnosticsLog()
+    res = run_graph_closed_loop(_loop_config(run, dds_env(domain, None), log_dir, on_monitor=diag.attach))
     csv = res.log.write_csv(log_dir / "drive.csv")
-    return summary(res), csv
+    return {**summary(res), **first_plan(diag.plans)}, csv
+
+
+def first_plan(plans) -> dict[str, Any]:
+    """The first DPM-R plan's v_ref and ΔCα (-1: none used); v_ref at the law's v_min means it planned
+    before the estimator's first ΔCα came in."""
+    if not plans:
+        return {"first_plan_v_ref": None, "first_plan_delta_c_alpha": None}
+    _, _, v, d, _ = min(plans, key=lambda p: p[1])
+    return {"first_plan_v_ref": v, "first_plan_delta_c_alpha": d}
 
 
 def run_two_hosts(run: SplitRun, hosts, domain: int, log_dir: Path, timeout: float = 900.0) -> dict:
@@ -118,10 +129,12 @@ def run_two_hosts(run: SplitRun, hosts, domain: int, log_dir: Path, timeout: flo
 
 # ---- the worker, on the vehicle host ------------------------------------------------------------------
 class DiagnosticsLog:
-    """/diagnostics statuses as (wall, name, level, message), subscribed on the runner's monitor."""
+    """/diagnostics statuses as (wall, name, level, message), subscribed on the runner's monitor; the
+    controller's plan statuses also as (wall, stamp s, v_ref, ΔCα, risk_held) in ``plans``."""
 
     def __init__(self) -> None:
         self.rows: list[tuple[float, str, int, str]] = []
+        self.plans: list[tuple[float, float, float, float, float]] = []
 
     def attach(self, mon) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -133,6 +146,11 @@ class DiagnosticsLog:
             for st in msg.status:
                 self.rows.append((now, st.name, int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
                                   else int(st.level), st.message))
+                vals = {kv.key: kv.value for kv in st.values}
+                if "smppi_controller" in st.name and "v_ref" in vals:
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    self.plans.append((now, t, *(float(vals.get(k, "nan")) for k in ("v_ref", "delta_c_alpha",
+                                                                                      "risk_held"))))
 
         mon.create_subscription(DiagnosticArray, diagnostics.TOPIC, cb, diagnostics.QOS)
 
@@ -182,10 +200,47 @@ def worker(job: dict) -> dict:
             time.sleep(max(0.0, cut["wall_down"] + run.cut_s - time.monotonic()))
             _set_link(job, True)
             cut["wall_up"] = time.monotonic()
-    out = {"summary": summary(res), "csv": str(res.log.write_csv(log_dir / "drive.csv"))}
+    out = {"summary": {**summary(res), **first_plan(diag.plans)}, "csv": str(res.log.write_csv(log_dir / "drive.csv"))}
+    write_timeline(log_dir / "timeline.csv", monitor.get("mon"), diag.plans, cut)
     if events:
         out["link_cut"] = link_cut_report(monitor["mon"], diag.rows, cut, run.cut_s)
+        out["link_cut"].update(recovery_report(res, diag.plans, cut, out["link_cut"]))
     return out
+
+
+def write_timeline(path: Path, mon, plans, cut: dict) -> None:
+    """Wall-time lines of the controller's plans (stamp, v_ref, ΔCα used, held count) and the ΔCα
+    estimates seen on the vehicle host, with the cut's wall times: what DPM-R did around the outage."""
+    rows = [(w, "plan", t, v, d, h) for w, t, v, d, h in plans]
+    if mon is not None:
+        rows += [(r.wall, "estimate", r.t_ns * 1e-9, math.nan, float(getattr(r, "delta_c_alpha", math.nan)), math.nan)
+                 for r in mon.records.get("cornering_stiffness", [])]
+    rows += [(w, name, math.nan, math.nan, math.nan, math.nan) for name, w in
+             (("link_down", cut.get("wall_down")), ("link_up", cut.get("wall_up"))) if w is not None]
+    t0 = min((r[0] for r in rows), default=0.0)
+    with open(path, "w") as fh:
+        fh.write("wall_s,kind,stamp_s,v_ref,delta_c_alpha,risk_held\n")
+        fh.writelines(f"{r[0] - t0:.3f},{r[1]},{r[2]:.2f},{r[3]:.3f},{r[4]:.1f},{r[5]:g}\n" for r in sorted(rows))
+
+
+def recovery_report(res, plans, cut: dict, report: dict) -> dict[str, Any]:
+    """After the link returned: how long (sim s) the drive went on in the lane, and DPM-R's v_ref
+    before the cut vs after (held ΔCα: the same; a v_min fallback: the law's v_min)."""
+    if "wall_up" not in cut or not res.log.rows:
+        return {}
+    w0, w1 = cut["wall_down"], cut["wall_up"]
+    t_end = float(res.log.column("t")[-1])
+    t_up = report.get("t_sim_up")
+    before = [p for p in plans if p[0] < w0]
+    after = [p for p in plans if p[0] >= w1]
+    return {
+        "sim_s_after_up": (t_end - t_up) if t_up is not None else None,
+        "left_track": bool(res.left_track),
+        "v_ref_before_cut": before[-1][2] if before else None,
+        "v_ref_min_after_up": min((p[2] for p in after), default=None),
+        "v_ref_first_after_up": after[0][2] if after else None,
+        "risk_held": max((p[4] for p in plans), default=None),
+    }
 
 
 def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
@@ -229,6 +284,7 @@ def link_cut_report(mon, diag_rows, cut: dict, cut_s: float) -> dict:
     v_min = min((o.vx for o in odom if w0 <= o.wall <= w1 + 1.0), default=math.nan)
     return {
         "cut": True, "down_s": (w1 - w0) if math.isfinite(w1) else None, "t_sim_down": t_down,
+        "t_sim_up": t_up_ns * 1e-9 if t_up_ns is not None else None,
         "commands_received_during_cut": len(during),
         "commands_stamped_inside_cut": len(stamped_in_cut),
         "pi_level_at_cut": level_at("pi_controller", w0),              # 0 OK, 1 WARN (already stale)

@@ -19,6 +19,7 @@ from dpm_ros.graph.netns import HostPair, NetnsUnavailable, list_namespaces, una
 WHY = unavailable_reason()
 pytestmark = pytest.mark.skipif(WHY is not None, reason=f"two hosts need network namespaces: {WHY}")
 SMALL = {"model": "dpm", "samples": 32, "horizon": 10, "risk_aware": True, "compile": False}
+SHIPPED = {"model": "dpm", "risk_aware": True}     # config/smppi_controller.yaml: compiled, K ladder 1024..256
 
 
 def _ping_py(host, address: str) -> int:
@@ -139,11 +140,14 @@ def test_lockstep_on_two_hosts_equals_one_host(tmp_path):
 
 @pytest.mark.long
 def test_a_lost_link_stops_the_car_safely_and_the_loop_resumes(tmp_path):
-    """Link down 2 s mid-run (realtime): no command crosses, the PI and the simulator run the safe
-    stop, the planner commands nothing for the outage, and fresh commands flow after it."""
+    """Link down 2 s sim mid-run (realtime): no command crosses, the PI and the simulator run the safe
+    stop, the planner commands nothing for the outage, fresh commands flow after it, and the car
+    drives on in the lane with DPM-R's v_ref from the held ΔCα."""
     from dpm_ros.experiments.multihost import SplitRun, run_two_hosts
 
-    run = SplitRun(mode="realtime", laps=100, max_time=16.0, cut_at=6.0, cut_s=2.0, controller=SMALL)
+    # the shipped controller (compiled; its AOT packages come from the compile cache after a first start):
+    # an eager K=32, T=10 plan drifted wide on a loaded CPU and the failsafe's held curvature left the lane
+    run = SplitRun(mode="realtime", laps=100, max_time=22.0, cut_at=8.0, cut_s=2.0, controller=SHIPPED)
     with HostPair.create() as hosts:
         res = run_two_hosts(run, hosts, int(os.environ["ROS_DOMAIN_ID"]), tmp_path / "cut")
     cut = res["link_cut"]
@@ -155,3 +159,9 @@ def test_a_lost_link_stops_the_car_safely_and_the_loop_resumes(tmp_path):
     assert cut["first_fresh_command_after_up_s"] is not None and cut["first_fresh_command_after_up_s"] < 6.0, cut
     assert cut["fresh_commands_after_up"] >= 20, cut             # the loop runs again
     assert cut["pi_back_ok_after_s"] is not None, cut
+    # the recovery: DPM-R kept the ΔCα from before the cut (not the v_min of a missing estimate) and
+    # the car drove on in the lane to the end of the run
+    assert not cut["left_track"] and cut["sim_s_after_up"] >= 8.0, cut
+    assert cut["v_ref_min_after_up"] > 3.0 + 0.5, cut           # risk_v_min 3 m/s
+    # the first plan waited for the estimator's first ΔCα (a missing one is planned as 1e12)
+    assert 0.0 <= res["summary"]["first_plan_delta_c_alpha"] < 1e11, res["summary"]
