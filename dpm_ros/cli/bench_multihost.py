@@ -118,8 +118,25 @@ def run_multihost(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=1) + "\n")
         print(f"bench multihost: wrote {args.json}")
+        _link_cut_figure(args.json, logs / "link_cut", out)
     ok = out["lockstep"]["equal"] and out["link_cut"]["recovered"]
     return 0 if ok else 1
+
+
+def _link_cut_figure(json_path: Path, run_dir: Path, out: dict) -> None:
+    """The cut run's drive and timeline CSVs beside the JSON (link_cut/) and its figure link_cut.png."""
+    import shutil
+
+    from dpm_ros.experiments.multihost_plot import plot_link_cut
+
+    dst = json_path.parent / "link_cut"
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in ("drive.csv", "timeline.csv"):
+        if (run_dir / name).is_file():
+            shutil.copyfile(run_dir / name, dst / name)
+    if (dst / "timeline.csv").is_file():
+        png = plot_link_cut(dst, out["link_cut"], json_path.parent / "link_cut.png", out["settings"]["cut"]["track"])
+        print(f"bench multihost: wrote {png}")
 
 
 def _namespaces() -> list[str]:
