@@ -41,6 +41,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "interleaved repeats, at 1 thread and --threads)")
     c.add_argument("--fast-only", action="store_true", help="only the fast rollout's rows (implies --fast)")
     c.add_argument("--repeats", type=int, default=9, help="--fast: interleaved repeats per row (median reported)")
+    c.add_argument("--fast-no-torch", action="store_true",
+                   help="--fast: leave our torch rollout out of the fast rows (its compile takes minutes per K on a loaded machine)")
     c.add_argument("--json", type=Path, default=None)
     c.add_argument("--report", type=Path, default=None,
                    help="also write a README (Markdown table of the figures, command, git) to this file")
@@ -109,8 +111,20 @@ def run_controller(args: argparse.Namespace) -> int:
     if args.fast or args.fast_only:
         from dpm_ros.mppi.bench_fast import fast_rows
 
-        res["fast_rows"] = fast_rows(args.K, args.T, tuple(sorted({1, args.threads})), repeats=args.repeats,
-                                     compile_=not args.eager, peer=peer)
+        from dpm_ros.provenance import command_line, git_commit
+
+        res["command"], res["git"] = command_line(), git_commit()
+
+        def save(rows):                  # after every row: an interrupted run keeps what it measured
+            res["fast_rows"] = rows
+            if args.json:
+                args.json.parent.mkdir(parents=True, exist_ok=True)
+                args.json.write_text(json.dumps({**res, "complete": False}, indent=1))
+
+        threads_list = (args.threads,) + ((1,) if args.threads != 1 else ())
+        res["fast_rows"] = fast_rows(args.K, args.T, threads_list, repeats=args.repeats, compile_=not args.eager,
+                                     peer=peer, with_torch=not args.fast_no_torch, on_row=save)
+        res["complete"] = True
     from dpm_ros.provenance import command_line, git_commit
 
     res["command"], res["git"] = command_line(), git_commit()
