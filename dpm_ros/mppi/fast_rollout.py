@@ -235,6 +235,9 @@ class FastRollout:
                 p[idx] = 0.0 if value is None else float(value[0])
         out = torch.empty((3, k, t_len + 1), dtype=self.dtype)
         self._opts[I_THREADS] = self.threads or torch.get_num_threads()
+        # a small K (the published path: 1) in a block of its own size, not in 64 padded lanes
+        width = 8 if self.dtype == torch.float32 else 4
+        self._opts[I_BLOCK] = min(self.block, -(-k // width) * width)
         rc = self.lib.dpm_fast_rollout(int(self.dtype == torch.float64), self._opts.data_ptr(), p.data_ptr(),
                                        self._widths, self._wp, self._bp, self._mean.data_ptr(),
                                        self._std.data_ptr(), hist.data_ptr(), act.data_ptr(), out.data_ptr(),

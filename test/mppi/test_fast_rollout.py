@@ -5,7 +5,8 @@ FF-NN and DPM and for every physics option the shipped models use (steering comm
 learned_lag / rate_limited, 1 or 4 sub-steps, transient slip on/off, physics guard on/off), in
 float64 where both paths compute the same equations to rounding; in float32 per channel against
 its scale (torch float32 itself is only ≈ 2e-5 elementwise from float64 on these rollouts).
-K is not a multiple of the kernel's block, so the padded lanes are covered too.
+K is not a multiple of the SIMD width or of the 64-sample block (float32: 3 blocks over 2 threads),
+so the padded lanes and the split over threads are covered too.
 """
 
 from __future__ import annotations
@@ -107,7 +108,7 @@ def test_fast_rollout_matches_torch_float32(kind):
     model.eval()
     fast = _fast_or_skip(model, torch.float32)
     for seed in range(3):
-        h, pose, act = (x.float() for x in random_problem(50, 30, seed + 10))
+        h, pose, act = (x.float() for x in random_problem(150, 30, seed + 10))   # 3 blocks of 64, 2 threads
         with torch.no_grad():
             ref = rollout(model, h, pose, act, 0.1).stacked()
         got = fast(h, pose, act, 0.1).stacked()
