@@ -66,3 +66,12 @@ def test_machine_busy_share_between_two_readings() -> None:
     assert busy is not None and 0.0 < busy <= 100.0
     assert procstat.busy_pct(b, a) is None and procstat.busy_pct(None, b) is None
     assert procstat.busy_pct((10.0, 100.0), (60.0, 200.0)) == 50.0
+
+
+def test_an_open_mcap_files_index_grows_with_its_chunks() -> None:
+    # why the recorder's RSS grows over a soak: one ChunkIndex per flushed chunk until the file closes
+    from dpm_ros.soak.index_growth import index_bytes
+
+    small, large = index_bytes(20, 100), index_bytes(20, 400)
+    assert large > 3 * small > 0                       # linear in the chunks written
+    assert 500 < large / 400 < 5000                    # ~1.5 kB per chunk of 20 channels
