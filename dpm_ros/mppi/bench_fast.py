@@ -119,7 +119,6 @@ def fast_rows(ks: list[int], t: int = 30, threads_list: tuple[int, ...] = (2, 1)
                 print(f"fast rows: threads {threads} K={k:5d}: fast {row['ms_fast']:6.1f} ms "
                       f"({row['percent_of_bound_fast']:.0f} % of bound), "
                       + (f"torch {row['ms_torch']:6.1f} ms, " if with_torch else "")
-                      + 
                       + (f"pytorch_mppi {row['ms_pytorch_mppi']:6.1f} ms ({row['speedup_fast_vs_pytorch_mppi']:.1f}x), "
                          if peer else "")
                       + f"bound {row['flop_bound_ms']:.1f} ms, load {row['load_1min_after']:.1f}; CPU time: fast "
