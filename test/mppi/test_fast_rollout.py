@@ -174,3 +174,23 @@ def test_cuda_torch_rollout_matches_cpu_kernel():
         ref = rollout(model.cuda(), h.cuda(), pose.cuda(), act.cuda(), 0.1).stacked().cpu()
     got = fast(h, pose, act, 0.1).stacked()
     assert float(((got - ref).abs() / ref.abs().clamp_min(1e-6)).max()) < RTOL
+
+
+@pytest.mark.long      # two controllers and the circle's cost map: ≈ 40 s on this loaded machine
+def test_bench_fast_rows_have_every_figure():
+    """``dpm-ros bench controller --fast``'s rows (tiny, eager, no peer): each figure there and consistent."""
+    from dpm_ros.mppi.bench_fast import fast_rows, fast_table
+
+    seen = []
+    try:
+        rows = fast_rows([16], t=3, threads_list=(1,), repeats=2, compile_=False, peer=False, progress=False,
+                         on_row=lambda rs: seen.append(len(rs)))
+    except RuntimeError as err:                 # no compiler: the fast candidate cannot be built
+        pytest.skip(str(err))
+    (row,) = rows
+    assert seen == [1]
+    assert row["K"] == 16 and row["threads"] == 1 and row["ms_fast"] > 0 and row["ms_torch"] > 0
+    assert row["ms_pytorch_mppi"] is None and row["speedup_fast_vs_pytorch_mppi"] is None
+    assert 0 < row["percent_of_bound_fast"] < 100 and row["cpu_ms_fast"] > 0
+    assert abs(row["flop_bound_ms"] / row["ms_fast"] * 100 - row["percent_of_bound_fast"]) < 0.5 * row["percent_of_bound_fast"]
+    assert fast_table(rows)[-1].startswith("| 1 | 16 | 3 |")
