@@ -35,14 +35,19 @@ def plot_soaks(results: Sequence[dict[str, Any]], path: Path) -> Path:
         ax1, ax2 = axes[0][col], axes[1][col]
         samples = result["samples"]
         labels = sorted({k for s in samples for k in s["nodes"]})
-        for label in labels:
-            pts = [(s["t_s"] / 60.0, s["nodes"][label]["rss_mb"]) for s in samples if label in s["nodes"]]
-            if pts:
-                growth = result.get("rss", {}).get(label, {}).get("growth_pct")
-                ax1.plot(*zip(*pts), marker=".", label=f"{label} ({growth:+.1f} %)" if growth is not None else label)
-        warm = result["windows"]["warmup_s"] / 60.0
-        ax1.axvline(warm, color="grey", ls=":", lw=1, label="end of warm-up (growth from here)")
-        ax1.set_ylabel("RSS [MB]")
+        warm_s = result["windows"]["warmup_s"]
+        for label in labels:     # growth relative to the node's first sample after the warm-up: the pass line
+            pts = [(s["t_s"], s["nodes"][label]["rss_mb"]) for s in samples if label in s["nodes"]]
+            ref = next((mb for t, mb in pts if t >= warm_s), None)
+            if pts and ref:
+                r = result.get("rss", {}).get(label, {})
+                name = f"{label} ({ref:.0f} MB, {r['growth_pct']:+.1f} %)" if r.get("growth_pct") is not None else label
+                ax1.plot([t / 60.0 for t, _ in pts], [100.0 * (mb - ref) / ref for _, mb in pts], marker=".", ms=3,
+                         label=name)
+        ax1.axvline(warm_s / 60.0, color="grey", ls=":", lw=1, label="end of warm-up (growth from here)")
+        ax1.axhline(result.get("limits", {}).get("max_rss_growth_pct", 5.0), color="red", ls="--", lw=1,
+                    label="pass line")
+        ax1.set_ylabel("RSS growth since the warm-up [%]")
         ax1.legend(fontsize=7, ncol=2)
         ax1.set_title(_title(result), fontsize=10)
         pts = [(s["t_s"] / 60.0, s["cycle_p50_ms"], s["cycle_p99_ms"]) for s in samples

@@ -8,6 +8,7 @@ the stack's drift, and a reader can only tell the two apart when both are writte
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import pairwise
 from typing import Any
 
 
@@ -22,11 +23,24 @@ def window_load(result: dict[str, Any]) -> dict[str, dict[str, float | None]]:
     the samples at t in (0, w] and the last window's those at t in (end - w, end]."""
     w, end = result["windows"]["drift_window_s"], result["duration_s"]
     out = {}
+    cost = controller_ms_per_cycle(result["samples"])
     for name, lo, hi in (("first", 0.0, w), ("last", end - w, end + 1.0)):
         inside = [s for s in result["samples"] if lo < s["t_s"] <= hi]
         out[name] = {"load_avg_1min": _mean([s["load_avg_1_5_15"][0] for s in inside if s.get("load_avg_1_5_15")]),
                      "busy_pct": _mean([s["machine_busy_pct"] for s in inside if s.get("machine_busy_pct") is not None]),
+                     "controller_cpu_ms_per_cycle": _mean([c for t, c in cost if lo < t <= hi]),
                      "samples": len(inside)}
+    return out
+
+
+def controller_ms_per_cycle(samples: Sequence[dict[str, Any]]) -> list[tuple[float, float]]:
+    """(t, CPU ms the controller process used per planning cycle) over each sample period: the work a
+    cycle costs, apart from the waiting for a CPU that stretches its wall time on a loaded machine."""
+    out = []
+    for a, b in pairwise(samples):
+        c = b["nodes"].get("smppi_controller", {})
+        if c.get("cpu_pct") is not None and b.get("cycles"):
+            out.append((b["t_s"], round(c["cpu_pct"] / 100.0 * (b["t_s"] - a["t_s"]) * 1000.0 / b["cycles"], 2)))
     return out
 
 
@@ -55,6 +69,8 @@ def tables(results: Sequence[dict[str, Any]]) -> str:
     row("load avg (1 min) first / last window", [f"{ld['first']['load_avg_1min']} / {ld['last']['load_avg_1min']}"
                                                 for ld in loads])
     row("machine busy first / last window [%]", [f"{ld['first']['busy_pct']} / {ld['last']['busy_pct']}" for ld in loads])
+    row("controller CPU per cycle first / last window [ms]", [
+        f"{ld['first']['controller_cpu_ms_per_cycle']} / {ld['last']['controller_cpu_ms_per_cycle']}" for ld in loads])
     row("cycle p50 / p99 over the run [ms]", [f"{r['cycle_all']['p50_ms']} / {r['cycle_all']['p99_ms']}" for r in results])
     row("deadline misses / overruns", [f"{r['deadline_misses']} / {r['overruns']}" for r in results])
     row("messages published / in bag / after stop / lost", [

@@ -47,12 +47,15 @@ def test_soak_plot_of_two_results(tmp_path) -> None:
 
 
 def test_window_load_means_the_samples_inside_each_window() -> None:
-    from dpm_ros.soak.report import window_load
+    from dpm_ros.soak.report import controller_ms_per_cycle, window_load
 
     ld = window_load(_result("lockstep", True))      # window 60 s of 360 s: samples at t = 60 and t = 360
-    assert ld["first"] == {"load_avg_1min": 4.0, "busy_pct": None, "samples": 1}
+    assert ld["first"] == {"load_avg_1min": 4.0, "busy_pct": None, "controller_cpu_ms_per_cycle": None, "samples": 1}
     assert ld["last"]["load_avg_1min"] == 9.0 and ld["last"]["samples"] == 1
     assert window_load(_result("realtime", False))["first"]["load_avg_1min"] is None
+    # 20 % of a core over 60 s and 120 cycles: 100 ms of CPU per cycle
+    samples = [{"t_s": 0.0, "nodes": {}}, {"t_s": 60.0, "cycles": 120, "nodes": {"smppi_controller": {"cpu_pct": 20.0}}}]
+    assert controller_ms_per_cycle(samples) == [(60.0, 100.0)]
 
 
 def test_soak_plot_refuses_other_json(tmp_path) -> None:
