@@ -21,10 +21,15 @@ from typing import Any
 import yaml
 
 from dpm_ros.bag.errors import BagError
-from dpm_ros.bag.qos import QosProfile, _yaml_dump, _yaml_load, parse_profiles, profiles_to_list
+from dpm_ros.bag.qos import (
+    QosProfile,
+    _yaml_dump,
+    _yaml_load,
+    parse_profiles,
+    profiles_to_list,
+)
 from dpm_ros.limits import MAX_METADATA_BYTES
 from dpm_ros.userfiles import read_regular
-
 
 METADATA_FILE = "metadata.yaml"
 TOP_KEY = "rosbag2_bagfile_information"
@@ -268,78 +273,3 @@ def storage_file_name(bag_dir: str | os.PathLike[str], index: int) -> str:
     """rosbag2's name of split ``index`` of a bag directory: ``<dirname>_<index>.mcap``."""
     name = Path(os.path.abspath(os.fspath(bag_dir))).name
     return f"{name}_{index}.mcap"
-
-
-def repair(bag_dir: str | os.PathLike[str]) -> RepairReport:
-    """Make a bag whose recording was killed readable again.
-
-    Every ``.mcap`` file without a valid summary, or with a chunk that does not read (CRC, limits),
-    is rewritten from its intact records (a truncated last chunk and damaged chunks are dropped and
-    reported); the new file is read back in full before it replaces the old one.  Then
-    ``metadata.yaml`` is rebuilt from the files, and the bag must open without a problem.  A bag
-    that needs nothing is left alone apart from a fresh ``metadata.yaml``.
-    """
-    from dpm_ros.bag.reader import rebuild_metadata, recover_file, scan_directory
-
-    bag_dir = Path(bag_dir)
-    if not bag_dir.exists():
-        raise BagError(f"no bag at {bag_dir}: no such directory")
-    if not bag_dir.is_dir():
-        raise BagError(f"{bag_dir} is not a bag directory")
-    paths = scan_directory(bag_dir)
-    if not paths:
-        raise BagError(f"{bag_dir} is not a bag: it holds no .mcap files")
-    old: BagMetadata | None = None
-    try:
-        old = read_metadata(bag_dir)
-    except BagError:
-        old = None
-    report = RepairReport(bag_dir=bag_dir)
-    for path in paths:
-        result = recover_file(path)
-        if result is not None:
-            report.rewritten.append(result)
-    meta = rebuild_metadata(bag_dir, paths, previous=old)
-    write_metadata(bag_dir, meta)
-    report.metadata = meta
-    _check_repaired(bag_dir)
-    return report
-
-
-def _check_repaired(bag_dir: Path) -> None:
-    """A repair only reports success on a bag that now opens without a problem."""
-    from dpm_ros.bag.reader import BagReader
-
-    with BagReader(bag_dir) as bag:
-        damaged = [f"{s.path.name}: {s.problem}" for s in bag.scans if s.problem]
-    if damaged:
-        raise BagError(f"{bag_dir}: still damaged after the repair: {damaged[0]}")
-
-
-@dataclass
-class FileRepair:
-    """What :func:`repair` did to one file."""
-
-    path: Path
-    messages_kept: int
-    chunks_kept: int
-    dropped: str  # why the tail was dropped ("" when the file only lacked its summary)
-
-
-@dataclass
-class RepairReport:
-    bag_dir: Path
-    rewritten: list[FileRepair] = field(default_factory=list)
-    metadata: BagMetadata | None = None
-
-    def lines(self) -> list[str]:
-        out = []
-        for r in self.rewritten:
-            tail = f"; dropped {r.dropped}" if r.dropped else ""
-            out.append(f"{r.path.name}: rewritten with {r.messages_kept} messages in "
-                       f"{r.chunks_kept} chunks{tail}")
-        if self.metadata is not None:
-            m = self.metadata
-            out.append(f"{self.bag_dir / METADATA_FILE}: {m.message_count} messages, "
-                       f"{len(m.topics)} topics, {len(m.files)} files")
-        return out

@@ -13,7 +13,7 @@ of each file; ``metadata.yaml`` (version 9) at every split and at close.
 Crash safety: messages are grouped in chunks (optionally zstd/lz4 compressed).  Each chunk goes to
 the file in one unbuffered write as soon as it is complete (``chunk_size`` reached, or
 :meth:`BagWriter.flush`), so a process killed with SIGKILL leaves every completed chunk on disk;
-:func:`dpm_ros.bag.metadata.repair` then restores the summary and ``metadata.yaml``.
+:func:`dpm_ros.bag.recovery.repair` then restores the summary and ``metadata.yaml``.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from dpm_ros.bag.metadata import (
     write_metadata,
 )
 from dpm_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
+from dpm_ros.bag.sink import DEFAULT_CHUNK_SIZE, Sink
 from dpm_ros.limits import MAX_CHUNK_UNCOMPRESSED
 
 PROFILE = "ros2"
@@ -46,35 +47,6 @@ MESSAGE_ENCODING = "cdr"
 METADATA_RECORD = "rosbag2"
 LIBRARY = "dpm_ros.bag"
 COMPRESSIONS = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
-DEFAULT_CHUNK_SIZE = 1024 * 1024
-
-
-class _Sink:
-    """Unbuffered file for mcap's Writer: every record group it flushes reaches the OS at once."""
-
-    def __init__(self, path: Path) -> None:
-        self._file = open(path, "xb", buffering=0)  # noqa: SIM115 - closed in close()
-        self._pos = 0
-
-    def write(self, data: bytes | bytearray | memoryview) -> int:
-        view = memoryview(data)
-        while view:
-            n = self._file.write(view)
-            if n is None:  # pragma: no cover - only for non-blocking files
-                continue
-            view = view[n:]
-            self._pos += n
-        return len(data)
-
-    def tell(self) -> int:
-        return self._pos
-
-    def flush(self) -> None:
-        pass
-
-    def close(self) -> None:
-        if not self._file.closed:
-            self._file.close()
 
 
 @dataclass
@@ -82,7 +54,7 @@ class _File:
     """The MCAP file being written and its running statistics."""
 
     path: Path
-    sink: _Sink
+    sink: Sink
     writer: Writer
     schema_ids: dict[str, int] = field(default_factory=dict)
     channel_ids: dict[str, int] = field(default_factory=dict)
@@ -183,7 +155,7 @@ class BagWriter:
     def _open_file(self) -> None:
         path = self.path / storage_file_name(self.path, len(self._files))
         try:
-            sink = _Sink(path)
+            sink = Sink(path)
         except OSError as err:
             raise BagError(f"cannot create {path}: {err.strerror or err}") from None
         writer = Writer(sink, chunk_size=self.chunk_size, compression=COMPRESSIONS[self.compression],

@@ -73,8 +73,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run_controller(args: argparse.Namespace) -> int:
-    from dpm_ros.mppi.bench import run_bench
-    from dpm_ros.mppi.bench_report import write_controller_report
+    from dpm_ros.experiments.controller_bench import run_bench
+    from dpm_ros.experiments.controller_bench_report import write_controller_report
 
     notes = args.notes.read_text() if args.notes else ""
     if args.report_only:

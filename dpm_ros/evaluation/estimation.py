@@ -17,6 +17,7 @@ import torch
 from dpm_ros.data.dataset import DatasetSettings, SplitArrays, all_windows
 from dpm_ros.data.from_bags import dataset_from_folder, episodes_from_folder
 from dpm_ros.evaluation.metrics import STATES, mean_std, nrmse_r2, rmse_emax
+from dpm_ros.evaluation.predict import latent, predict
 from dpm_ros.evaluation.rollout import open_loop_errors
 from dpm_ros.evaluation.true_tires import errors_by_friction, friction_bins, true_tire_predictions
 from dpm_ros.models.io import load_model
@@ -39,26 +40,6 @@ class LoadedModel:
         self.kind = self.model.config.kind
         self.seed = int(self.meta.get("seed", -1))
         self.label = str(self.meta.get("label", self.kind))
-
-
-def predict(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> np.ndarray:
-    """Residual predictions (M, 3) for every window."""
-    out = []
-    with torch.no_grad():
-        for i in range(0, len(windows), batch):
-            out.append(model(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32)).double().numpy())
-    return np.concatenate(out) if out else np.zeros((0, 3))
-
-
-def latent(model: torch.nn.Module, windows: SplitArrays, batch: int = 8192) -> dict[str, np.ndarray]:
-    """The DPM's latent read-out for every window, as NumPy arrays."""
-    parts: dict[str, list[np.ndarray]] = {}
-    with torch.no_grad():
-        for i in range(0, len(windows), batch):
-            lat = model.latent(torch.as_tensor(windows.history[i:i + batch], dtype=torch.float32))
-            for k in ("fy_front", "fy_rear", "alpha_rear", "c_alpha_rear", "delta_c_alpha"):
-                parts.setdefault(k, []).append(getattr(lat, k).double().numpy())
-    return {k: np.concatenate(v) for k, v in parts.items()}
 
 
 def stiffness_by_friction(lat: dict[str, np.ndarray], mu: np.ndarray, episode: np.ndarray | None = None) -> dict:

@@ -35,7 +35,7 @@ def errors_by_friction(pred: np.ndarray, windows: SplitArrays, bins: dict[str, n
 
 def true_tire_predictions(dpm: torch.nn.Module, windows: SplitArrays, params=None) -> np.ndarray:
     """One-step residuals of ``dpm`` with the simulator's tires at each window's true μ (M, 3)."""
-    from dpm_ros.evaluation.estimation import predict
+    from dpm_ros.evaluation.predict import predict
     from dpm_ros.models.true_tires import TrueTireDPM
     from dpm_ros.vehicle import load_vehicle_params
 

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dpm_ros.mppi.kinds import controller_params
+
 V_MAX = 11.11           # 40 km/h
 CIRCLE_R = 20.0
 G = 9.81
@@ -25,12 +27,6 @@ class Run:
     track: str
     mu: float | None
     laps: int
-
-
-def controller_params(kind: str) -> dict:
-    """smppi_controller overrides for the paper's three controllers (everything else is shared)."""
-    return {"dpmr": {"model": "dpm", "risk_aware": True}, "dpm": {"model": "dpm", "risk_aware": False},
-            "ffnn": {"model": "ffnn", "risk_aware": False}, "oracle": {"model": "dpm", "risk_aware": False}}[kind]
 
 
 def oracle_model(track, model_spec: str = "dpm"):

@@ -122,7 +122,7 @@ def common_params(settings: StackSettings, iface: Interface) -> dict[str, Any]:
 
 
 def controller_node_params(settings: StackSettings, iface: Interface) -> dict[str, Any]:
-    from dpm_ros.experiments.control_experiments import controller_params
+    from dpm_ros.mppi.kinds import controller_params
 
     p = {**controller_params(settings.controller), "track": settings.track, **common_params(settings, iface)}
     if settings.model:

@@ -1,4 +1,4 @@
-"""Model configuration: sizes, time step, and the vehicle constants the DPM's physics layers use."""
+"""Model configuration: sizes, time step, physics options (the vehicle constants are ``vehicle.chassis``'s)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from dpm_ros.limits import MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH, MAX_HISTORY, MAX_SUBSTEPS
+from dpm_ros.vehicle.chassis import VehicleConstants
 
 STATE_NAMES = ("vx", "vy", "r")
 ACTION_NAMES = ("delta", "v_des")
@@ -14,56 +15,11 @@ FEATURES_PER_STEP = len(STATE_NAMES) + len(ACTION_NAMES)
 STEERING_MODES = ("command", "learned_lag", "rate_limited")
 TIRE_MODELS = ("free", "friction_scaled")
 COMBINED_SLIP = ("none", "ellipse")
-_OPTIONAL = ("front_load_share", "max_steer_rate", "drive_front_share", "brake_front_share", "cg_height")
-_SHARES = ("drive_front_share", "brake_front_share")      # [0, 1]: a rear- or front-driven car is 0 or 1
-
-
-@dataclass(frozen=True)
-class VehicleConstants:
-    """m, Iz, lf, lr (and g) — the only vehicle knowledge the DPM gets (from the vehicle YAML)."""
-
-    mass: float
-    yaw_inertia: float
-    lf: float
-    lr: float
-    gravity: float = 9.81
-    front_load_share: float | None = None   # static Fz split; None: from the CoG position, lr / (lf + lr)
-    max_steer_rate: float | None = None     # [rad/s] steering actuator rate limit (start value of the learned one)
-    drive_front_share: float | None = None  # front share of drive force (combined_slip "ellipse")
-    brake_front_share: float | None = None  # front share of braking force (combined_slip "ellipse")
-    cg_height: float | None = None          # [m] CoG height (load_transfer)
-
-    def __post_init__(self) -> None:
-        for k, v in asdict(self).items():
-            if k in _OPTIONAL and v is None:
-                continue
-            if k in _SHARES:
-                if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
-                    raise ValueError(f"vehicle constant {k} must be in [0, 1], got {v!r}")
-            elif not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"vehicle constant {k} must be a positive number, got {v!r}")
-        if self.front_load_share is not None and not self.front_load_share < 1.0:
-            raise ValueError(f"front_load_share must be in (0, 1), got {self.front_load_share}")
-
-    @property
-    def front_share(self) -> float:
-        return self.lr / (self.lf + self.lr) if self.front_load_share is None else float(self.front_load_share)
-
-    @property
-    def fz_front(self) -> float:
-        """Static front-axle load [N]."""
-        return self.mass * self.gravity * self.front_share
-
-    @property
-    def fz_rear(self) -> float:
-        return self.mass * self.gravity * (1.0 - self.front_share)
-
-    @classmethod
-    def from_vehicle_params(cls, params: Any) -> VehicleConstants:
-        """The constants of a full :class:`~dpm_ros.vehicle.VehicleParams` (via its chassis block)."""
-        from dpm_ros.vehicle.chassis import chassis_of
-
-        return chassis_of(params).model_constants()
+# Physical ranges of the DPM's coefficients (physics guard on) and the centre/scale of the unbounded
+# map (guard off); Fx is in units of m·g.  Here, not in ``dpm``, because ``coefficient_ranges`` is
+# checked against them when a config is built.
+RANGES = {"Fx": (-1.5, 1.5), "B": (1.0, 40.0), "C": (0.5, 2.5), "D": (0.02, 1.6), "E": (-4.0, 1.0)}
+CENTRE = {"Fx": (0.0, 0.3), "B": (10.0, 4.0), "C": (1.3, 0.3), "D": (0.8, 0.3), "E": (-0.5, 0.5)}
 
 
 @dataclass(frozen=True)
@@ -184,8 +140,6 @@ def _short(value: Any) -> str:
 
 def _checked_ranges(ranges: dict) -> dict[str, list[float]]:
     """``{B, C, D, E, Fx: [lo, hi]}`` with every key, finite lo < hi, and the unguarded map's centre inside."""
-    from dpm_ros.models.dpm import CENTRE
-
     if not isinstance(ranges, dict) or set(ranges) != set(CENTRE):
         raise ValueError(f"coefficient_ranges needs exactly the keys {sorted(CENTRE)}, got {ranges!r}")
     out = {}

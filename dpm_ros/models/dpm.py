@@ -14,15 +14,12 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from dpm_ros.models.config import STATE_NAMES, ModelConfig
+from dpm_ros.models.config import CENTRE, RANGES, STATE_NAMES, ModelConfig
 from dpm_ros.models.physics import bicycle_terms, delta_c_alpha, flow_angles, pacejka, slip_angles
 from dpm_ros.models.trunk import Normalizer, Trunk, columns
 
 COEFFICIENTS = ("Fx", "Bf", "Cf", "Df", "Ef", "Br", "Cr", "Dr", "Er")
-# Physical ranges (guard on) and the centre/scale of the unbounded map (guard off).
-# Fx is in units of m·g.
-RANGES = {"Fx": (-1.5, 1.5), "B": (1.0, 40.0), "C": (0.5, 2.5), "D": (0.02, 1.6), "E": (-4.0, 1.0)}
-CENTRE = {"Fx": (0.0, 0.3), "B": (10.0, 4.0), "C": (1.3, 0.3), "D": (0.8, 0.3), "E": (-0.5, 0.5)}
+# RANGES (guard on) and CENTRE (guard off): models.config, where coefficient_ranges is checked
 
 
 class Latent(NamedTuple):

@@ -1,5 +1,10 @@
 """The few vehicle numbers the learned models, the controller and the training driver need.
 
+One record (:class:`Chassis`) and one derived view of it (:class:`VehicleConstants`, what a model
+file stores and the DPM's physics layers read), with one validator and one error type
+(:class:`~dpm_ros.vehicle.errors.VehicleConfigError`, a ``ValueError``).  The simulator's full
+:class:`~dpm_ros.vehicle.VehicleParams` gives its chassis by :func:`chassis_of`.
+
 m, Iz, lf, lr (and the static Fz split) for the DPM's physics layers; the steering angle and rate
 limits for the controller's action bounds and the maneuver driver.  They come from a vehicle
 YAML: either our simulator's full ``config/vehicle.yaml`` or a short file for *your* car with only
@@ -41,31 +46,85 @@ class Chassis:
     brake_front_share: float | None = None  # front share of the brake force
 
     def __post_init__(self) -> None:
-        for k in ("mass", "yaw_inertia", "wheelbase", "lf", "max_steer", "max_steer_rate", "gravity"):
-            v = getattr(self, k)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise VehicleConfigError(f"{self.source or 'vehicle'}: {k} must be a positive number, got {v!r}")
+        _check(self, f"{self.source or 'vehicle'}:", ("mass", "yaw_inertia", "wheelbase", "lf", "max_steer",
+                                                     "max_steer_rate", "gravity", "cg_height"))
         if not self.lf < self.wheelbase:
             raise VehicleConfigError(f"{self.source or 'vehicle'}: cg_to_front_axle {self.lf} must be < wheelbase "
                                      f"{self.wheelbase}")
         if self.max_steer >= 1.5:
             raise VehicleConfigError(f"{self.source or 'vehicle'}: steering.max_angle {self.max_steer} rad is not a "
                                      "road-wheel angle")
-        if self.front_load_share is not None and not 0.0 < self.front_load_share < 1.0:
-            raise VehicleConfigError(f"{self.source or 'vehicle'}: front_load_share must be in (0, 1)")
 
     @property
     def lr(self) -> float:
         return self.wheelbase - self.lf
 
-    def model_constants(self) -> Any:
-        """The DPM's :class:`~dpm_ros.models.config.VehicleConstants`."""
-        from dpm_ros.models.config import VehicleConstants
-
+    def model_constants(self) -> VehicleConstants:
+        """The DPM's view of this chassis (:class:`VehicleConstants`)."""
         return VehicleConstants(mass=self.mass, yaw_inertia=self.yaw_inertia, lf=self.lf, lr=self.lr,
                                 gravity=self.gravity, front_load_share=self.front_load_share,
                                 max_steer_rate=self.max_steer_rate, drive_front_share=self.drive_front_share,
                                 brake_front_share=self.brake_front_share, cg_height=self.cg_height)
+
+
+@dataclass(frozen=True)
+class VehicleConstants:
+    """m, Iz, lf, lr (and g) — the only vehicle knowledge the DPM gets (from the vehicle YAML)."""
+
+    mass: float
+    yaw_inertia: float
+    lf: float
+    lr: float
+    gravity: float = 9.81
+    front_load_share: float | None = None   # static Fz split; None: from the CoG position, lr / (lf + lr)
+    max_steer_rate: float | None = None     # [rad/s] steering actuator rate limit (start value of the learned one)
+    drive_front_share: float | None = None  # front share of drive force (combined_slip "ellipse")
+    brake_front_share: float | None = None  # front share of braking force (combined_slip "ellipse")
+    cg_height: float | None = None          # [m] CoG height (load_transfer)
+
+    def __post_init__(self) -> None:
+        _check(self, "vehicle constant", ("mass", "yaw_inertia", "lf", "lr", "gravity", "max_steer_rate", "cg_height"))
+
+    @property
+    def front_share(self) -> float:
+        return self.lr / (self.lf + self.lr) if self.front_load_share is None else float(self.front_load_share)
+
+    @property
+    def fz_front(self) -> float:
+        """Static front-axle load [N]."""
+        return self.mass * self.gravity * self.front_share
+
+    @property
+    def fz_rear(self) -> float:
+        return self.mass * self.gravity * (1.0 - self.front_share)
+
+    @classmethod
+    def from_vehicle_params(cls, params: Any) -> VehicleConstants:
+        """The constants of a full :class:`~dpm_ros.vehicle.VehicleParams` (via its chassis block)."""
+        return chassis_of(params).model_constants()
+
+
+
+#: optional fields (None: the file lacks them); the shares are fractions in [0, 1]
+_MAY_BE_NONE = ("front_load_share", "max_steer_rate", "drive_front_share", "brake_front_share", "cg_height")
+_SHARES = ("drive_front_share", "brake_front_share")      # a rear- or front-driven car is 0 or 1
+
+
+def _check(record: Any, prefix: str, positive: tuple[str, ...]) -> None:
+    """The one validator of both records: positive finite numbers, fractions, the static load split."""
+    for k in positive:
+        v = getattr(record, k)
+        if v is None and k in _MAY_BE_NONE:
+            continue
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise VehicleConfigError(f"{prefix} {k} must be a positive number, got {v!r}")
+    for k in _SHARES:
+        v = getattr(record, k)
+        if v is not None and (isinstance(v, bool) or not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0)):
+            raise VehicleConfigError(f"{prefix} {k} must be in [0, 1], got {v!r}")
+    share = record.front_load_share
+    if share is not None and not (isinstance(share, (int, float)) and 0.0 < share < 1.0):
+        raise VehicleConfigError(f"{prefix} front_load_share must be in (0, 1), got {share!r}")
 
 
 def _value(entry: Any, name: str, path: str) -> float:

@@ -147,19 +147,19 @@ def test_repair_keeps_later_chunks_when_the_chunk_defining_the_channels_is_damag
 
 
 def test_repair_does_not_replace_a_file_with_one_that_does_not_read_back(tmp_path, monkeypatch):
-    from dpm_ros.bag import reader as reader_mod
+    from dpm_ros.bag import recovery as recovery_mod
 
     bag, mcap = hostile.copy_bag(tmp_path / "bag")
     data = mcap.read_bytes()
     mcap.write_bytes(data[:len(data) - 100])  # killed: no summary
     before = mcap.read_bytes()
-    real = reader_mod._verify_rewrite
+    real = recovery_mod._verify_rewrite
 
     def broken(tmp, path, kept):              # as if the writer had produced a damaged file
         tmp.write_bytes(tmp.read_bytes()[:200])
         real(tmp, path, kept)
 
-    monkeypatch.setattr(reader_mod, "_verify_rewrite", broken)
+    monkeypatch.setattr(recovery_mod, "_verify_rewrite", broken)
     with pytest.raises(BagError, match="does not read back"):
         repair(bag)
     assert mcap.read_bytes() == before and not list(bag.glob(".*.repair"))

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from dpm_ros.models.defaults import load_default_model
-from dpm_ros.mppi import bench
+from dpm_ros.experiments import controller_bench as bench
 from dpm_ros.mppi.rollout import rollout
 
 
@@ -72,7 +72,7 @@ def test_run_bench_rows_have_every_figure():
 
 
 def test_report_is_a_table_of_the_measured_figures(tmp_path):
-    from dpm_ros.mppi.bench_report import write_controller_report
+    from dpm_ros.experiments.controller_bench_report import write_controller_report
 
     res = {"rows": [{"device": "cpu", "K": 2048, "T": 30, "ms_dpm_ros": 40.0, "ms_pytorch_mppi": 80.0, "speedup": 2.0,
                      "ms_pytorch_mppi_eager": 160.0, "ms_dpm_ros_paper_physics": 35.0,
