@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from dpm_ros.driving.path_following import PurePursuit, SpeedEnvelope, wrap_angle
+from dpm_ros.planar import PlanarState
 from dpm_ros.track import Track, TrackError
 from dpm_ros.vehicle import VehicleParams
 from dpm_ros.vehicle.chassis import Chassis, chassis_of
@@ -46,15 +47,8 @@ TRACK_MANEUVERS = ("zigzag", "high_speed")
 FLAT_MANEUVERS = ("slide", "random")
 
 
-class DriverState(NamedTuple):
-    """The odometry floats a driver uses."""
-
-    x: float
-    y: float
-    yaw: float
-    vx: float
-    vy: float
-    r: float
+#: the odometry floats a driver uses (x, y, yaw, vx, vy, r)
+DriverState = PlanarState
 
 
 def yaw_through_quaternion(yaw: float) -> float:

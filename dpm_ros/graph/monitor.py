@@ -54,19 +54,10 @@ from dpm_ros.nodes.topics import (
     TOPIC_V_DES,
     qos_profile,
 )
+from dpm_ros.planar import planar_tuple
 
-
-class OdomRecord(NamedTuple):
-    t_ns: int
-    x: float
-    y: float
-    yaw: float
-    vx: float
-    vy: float
-    r: float
-    qz: float
-    qw: float
-    wall: float
+#: one odometry message as the monitor records it: stamp, planar state, the raw quaternion's z/w, wall time
+OdomRecord = planar_tuple("OdomRecord", __name__, before=[("t_ns", int)], after=[("qz", float), ("qw", float), ("wall", float)])
 
 
 class PedalRecord(NamedTuple):
@@ -224,7 +215,7 @@ class GraphMonitor(Node):
     def _rec_odom(msg: Odometry, wall: float) -> OdomRecord:
         s = state_from_odometry(msg)
         q = msg.pose.pose.orientation
-        return OdomRecord(s.t_ns, s.x, s.y, s.yaw, s.vx, s.vy, s.r, float(q.z), float(q.w), wall)
+        return OdomRecord(*s, float(q.z), float(q.w), wall)
 
     @staticmethod
     def _rec_pedal_cmd(msg: JointState, wall: float) -> PedalRecord:

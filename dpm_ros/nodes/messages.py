@@ -31,6 +31,7 @@ from dpm_ros.nodes.topics import (
     TOPIC_GT_STATUS,
     TOPIC_GT_WHEELS,
 )
+from dpm_ros.planar import planar_tuple
 
 STATUS_NAME = "vehicle_simulator/ground_truth"
 STATUS_HARDWARE_ID = "dpm_ros/vehicle_simulator"
@@ -90,16 +91,10 @@ def parse_or_warn(node: Any, parse: Callable[[Any], Any], msg: Any, what: str) -
 
 
 # ---- odometry -----------------------------------------------------------------------------------
-class OdomState(NamedTuple):
-    """The floats of one ``/vehicle/odom`` message."""
+class OdomState(planar_tuple("OdomState", __name__, before=[("t_ns", int)])):  # type: ignore[misc]
+    """The floats of one ``/vehicle/odom`` message: its stamp and the planar state."""
 
-    t_ns: int
-    x: float
-    y: float
-    yaw: float
-    vx: float
-    vy: float
-    r: float
+    __slots__ = ()
 
     @property
     def t(self) -> float:

@@ -6,11 +6,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dpm_ros.planar import PlanarState
+
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 
 
 @dataclass(frozen=True)
-class VehicleObservation:
+class VehicleObservation(PlanarState):
     """State and ground truth at time ``t`` (all SI units, REP 103 frames).
 
     Body states (``vx``, ``vy``, ``r``) are in ``base_link`` (x forward, y left, z up) at the centre
@@ -18,16 +20,11 @@ class VehicleObservation:
     fl, fr, rl, rr.  Tire forces are in each wheel's own frame (x along the wheel heading, y left);
     axle sums add the two wheels of an axle in that frame, which is the frame of the bicycle model's
     Fy,f and Fy,r.  ``alpha_front``/``alpha_rear`` follow the paper's eq. (1):
-    atan((vy + lf·r)/vx) − δ and atan((vy − lr·r)/vx).
+    atan((vy + lf·r)/vx) − δ and atan((vy − lr·r)/vx).  The pose and body states are the
+    :class:`~dpm_ros.planar.PlanarState` fields (the first ones; it iterates over those six).
     """
 
     t: float
-    x: float
-    y: float
-    yaw: float
-    vx: float
-    vy: float
-    r: float
     ax: float                  # longitudinal acceleration [m/s²] (body frame, filtered for load transfer)
     ay: float                  # lateral acceleration [m/s²]
     steer: float               # applied road-wheel angle δ [rad]

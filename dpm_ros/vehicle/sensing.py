@@ -33,7 +33,9 @@ from typing import Any
 
 import numpy as np
 
-CHANNELS = ("x", "y", "yaw", "vx", "vy", "r")
+from dpm_ros.planar import PLANAR_FIELDS, PlanarState, planar_values
+
+CHANNELS = PLANAR_FIELDS
 UNITS = {"x": "m", "y": "m", "yaw": "rad", "vx": "m/s", "vy": "m/s", "r": "rad/s"}
 #: latency + jitter must stay below this [s]: the nodes' stamp window (dpm_ros.stamps, 1 s) would
 #: call older odometry stale, and the simulator's command_timeout (0.5 s) would brake the car
@@ -172,21 +174,15 @@ def load_sensing(spec: str | None) -> SensingConfig:
 
 
 @dataclass(frozen=True)
-class Measurement:
+class Measurement(PlanarState):
     """One odometry message: the measured channels of the state at ``stamp_ns``."""
 
     stamp_ns: int
-    x: float
-    y: float
-    yaw: float
-    vx: float
-    vy: float
-    r: float
     due_step: int = 0           # the step index at which it is published
 
     def apply_to(self, obs: Any) -> Any:
         """``obs`` (a VehicleObservation) with the measured channels (the rest stays exact)."""
-        return replace(obs, x=self.x, y=self.y, yaw=self.yaw, vx=self.vx, vy=self.vy, r=self.r)
+        return replace(obs, **planar_values(self))
 
 
 class SensingModel:
@@ -232,7 +228,8 @@ class SensingModel:
             return
         v = np.array([x, y, yaw, vx, vy, r], dtype=np.float64) + err
         v[2] = math.remainder(float(v[2]), 2.0 * math.pi)
-        self._queue.append(Measurement(int(stamp_ns), *map(float, v),
+        mx, my, myaw, mvx, mvy, mr = (float(c) for c in v)
+        self._queue.append(Measurement(mx, my, myaw, mvx, mvy, mr, stamp_ns=int(stamp_ns),
                                        due_step=self._step + self.config.delay_steps(self.dt, u_jitter)))
 
     def release(self) -> Measurement | None:
