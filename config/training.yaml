@@ -32,4 +32,4 @@ dpm:
   substeps: 4             # Euler sub-steps of the bicycle layer over dt (paper: 1)
   relaxation: true        # transient tire slip with learned relaxation lengths (paper: false)
   low_speed: 1.0          # [m/s] vx floor in the slip angles
-  c_alpha_threshold: 60000.0  # [N/rad] C_α,th of ΔCα (paper eq. 10)
+  c_alpha_threshold: 60000.0  # [N/rad] C_α,th of ΔCα (paper eq. 10): stored in the model file, the estimator's fallback only (ARCHITECTURE.md)

@@ -68,7 +68,11 @@ class ModelConfig:
     dt: float = 0.1
     physics_guard: bool = True
     low_speed: float = 1.0                     # [m/s] vx floor in the slip-angle formula
-    c_alpha_threshold: float = 60000.0         # [N/rad] C_α,th of the risk metric (paper eq. 10)
+    # [N/rad] C_α,th of the risk metric (paper eq. 10), as trained (config/training.yaml).  Not what DPM-R
+    # drives with: the estimator's one source is models.calibration.resolve_threshold (the node's
+    # c_alpha_threshold parameter > <model>.calibration.yaml > this value, the fallback for an uncalibrated
+    # model).  Latent.delta_c_alpha uses this value (the estimation report's latent read-out).
+    c_alpha_threshold: float = 60000.0
     stiffness_slip_min: float = 0.005          # [rad] below |α| the analytic stiffness B·C·D·Fz is used
     steering: str = "command"                  # δ in the physics layers: see STEERING_MODES
     substeps: int = 1                          # Euler sub-steps of the bicycle layer over dt (paper: 1)
