@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( ($$$$ % 100) + 100 )))
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo test test-long bench clean data models
+.PHONY: install demo lint test test-long bench clean data models
 
 # Editable install (the code runs from this checkout); setup.py's editable_wheel also installs the ROS
 # layout into the venv (ament index marker, lib/dpm_ros/<node>, share/dpm_ros/...), so with
@@ -34,7 +34,12 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/dpm-ros demo
 
-test: $(STAMP)
+# ruff over the tree (ruff.toml) and mypy over the ROS-free core (mypy.ini); `make test` runs it first.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
+
+test: $(STAMP) lint
 	@rc=0; $(VENV)/bin/python -m pytest -q -m "not long" test || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 

@@ -83,8 +83,9 @@ setup(
         "matplotlib>=3.7",
         "tqdm>=4.60",
     ],
+    # ruff and mypy are pinned: `make lint` (run by `make test`) must give the same verdict everywhere
     extras_require={"test": ["pytest>=7", "rosbags>=0.10", "hypothesis>=6", "colcon-core>=0.15",
-                             "colcon-ros>=0.5", "colcon-python-setup-py>=0.2.8"],
+                             "colcon-ros>=0.5", "colcon-python-setup-py>=0.2.8", "ruff==0.17.7", "mypy==2.4.1"],
                     "bench": ["pytorch-mppi==0.9.1"]},
     zip_safe=False,
     cmdclass={"editable_wheel": editable_wheel},

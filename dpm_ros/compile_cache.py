@@ -109,9 +109,9 @@ class CompileCache:
         # that only loads AOT packages seconds, so set them directly only where already imported
         os.environ["TORCHINDUCTOR_FX_GRAPH_CACHE"] = os.environ["TORCHINDUCTOR_AUTOGRAD_CACHE"] = "1"
         if "torch._inductor.config" in sys.modules:
-            sys.modules["torch._inductor.config"].fx_graph_cache = True
+            setattr(sys.modules["torch._inductor.config"], "fx_graph_cache", True)
         if "torch._functorch.config" in sys.modules:
-            sys.modules["torch._functorch.config"].enable_autograd_cache = True
+            setattr(sys.modules["torch._functorch.config"], "enable_autograd_cache", True)
         return True
 
     def mark_compiled(self, seconds: float) -> None:

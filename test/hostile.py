@@ -17,8 +17,23 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dpm_ros.faults.hostile import (  # noqa: F401 - the builders, for the tests
-    CHUNK, GIB, chunk_bomb_bag, chunks, copy_bag, corrupt_chunk_bag, declared_size_bag, fifo_bag, long_record_bag,
-    records, rewrite_config, sample_bag, shipped_model, truncated_model, urandom_link_bag, yaml_alias_bag, zstd_bag,
+    CHUNK,
+    GIB,
+    chunk_bomb_bag,
+    chunks,
+    copy_bag,
+    corrupt_chunk_bag,
+    declared_size_bag,
+    fifo_bag,
+    long_record_bag,
+    records,
+    rewrite_config,
+    sample_bag,
+    shipped_model,
+    truncated_model,
+    urandom_link_bag,
+    yaml_alias_bag,
+    zstd_bag,
     zstd_zeros,
 )
 

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from dpm_ros.param_sources import (params_file_error, ros_args_error, ros_param_args, rule_error, sections,
-                                   shared_only)
+from dpm_ros.param_sources import params_file_error, ros_args_error, ros_param_args, rule_error, sections, shared_only
 
 
 def test_ros_args_blocks_files_and_names():

@@ -32,8 +32,8 @@ class AliasRefused(yaml.YAMLError):
 def _yaml_load(text: str | bytes) -> Any:
     """Safe-load bag YAML, refusing aliases before anything is built (an event pass, in libyaml;
     skipped when the text has no ``*``, as every alias does)."""
-    star = "*" if isinstance(text, str) else b"*"
-    for event in yaml.parse(text, Loader=_Loader) if star in text else ():
+    has_star = "*" in text if isinstance(text, str) else b"*" in text
+    for event in yaml.parse(text, Loader=_Loader) if has_star else ():
         if isinstance(event, yaml.AliasEvent):
             mark = event.start_mark
             where = f" (line {mark.line + 1})" if mark is not None else ""

@@ -44,11 +44,9 @@ def _recorded_by(folder: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     from dpm_ros.data.dataset import all_windows
     from dpm_ros.data.recordings import episodes_from_folders
-    from dpm_ros.models.calibration import calibrate, write_calibration
+    from dpm_ros.models.calibration import CalibrationRule, calibrate, write_calibration
     from dpm_ros.models.io import load_model
     from dpm_ros.provenance import command_line, git_commit
-
-    from dpm_ros.models.calibration import CalibrationRule
 
     given = {"quantile": args.quantile, "alpha_min": args.alpha_min, "alpha_max": args.alpha_max,
              "min_speed": args.min_speed}

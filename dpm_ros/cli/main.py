@@ -12,8 +12,20 @@ import sys
 from collections.abc import Sequence
 
 from dpm_ros import __version__
-from dpm_ros.cli import (bag, bench, calibrate, collect, demo, evaluate, experiment, generalization, profile_drive, sim,
-                         train, up)
+from dpm_ros.cli import (
+    bag,
+    bench,
+    calibrate,
+    collect,
+    demo,
+    evaluate,
+    experiment,
+    generalization,
+    profile_drive,
+    sim,
+    train,
+    up,
+)
 
 SUBCOMMANDS = (sim, demo, up, experiment, profile_drive, bench, bag, collect, train, calibrate, evaluate,
                generalization)

@@ -176,7 +176,7 @@ def _save_cache(path: Path, data: TrainTestData) -> None:
                        f"{split}/episode": s.episode, f"{split}/row": s.row})
         arrays.update({f"{split}/truth/{k}": v for k, v in s.truth.items()})
     tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **arrays)
+    np.savez(tmp, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds like allow_pickle
     tmp.replace(path)
 
 

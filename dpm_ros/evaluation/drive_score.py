@@ -53,7 +53,8 @@ def deadline_misses(odom: Sequence[tuple[int, float]], commands: Sequence[tuple[
     return misses
 
 
-def score_drive(track, t_ns: Sequence[int], x: Sequence[float], y: Sequence[float], vx: Sequence[float],
+def score_drive(track, t_ns: Sequence[int], x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray,
+                vx: Sequence[float] | np.ndarray,
                 odom_wall: Sequence[float] = (), commands: Sequence[tuple[int, float]] | None = None) -> dict:
     """The report's numbers (see the module docstring); time out of lane sums the odometry periods
     whose state lies outside the track's lane."""

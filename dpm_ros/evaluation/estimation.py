@@ -127,8 +127,8 @@ def evaluate(model_paths: list[Path], test_folder: Path, validation_folder: Path
         per_seed[m.label]["validation"].append(va)
         ol = open_loop_errors(m.model, val, steps=HORIZON_STEPS)
         open_loop.setdefault(m.label, []).append(ol)
-        row = {"path": str(m.path), "kind": m.kind, "label": m.label, "config": m.model.config.to_dict(), "seed": m.seed, "best_epoch": m.meta.get("best_epoch"),
-               "train_seconds": m.meta.get("seconds"), "test": te, "validation": va}
+        row = {"path": str(m.path), "kind": m.kind, "label": m.label, "config": m.model.config.to_dict(), "seed": m.seed,
+               "best_epoch": m.meta.get("best_epoch"), "train_seconds": m.meta.get("seconds"), "test": te, "validation": va}
         # latent forces and stiffness need the simulator's ground truth; a user's bags may have none
         has_truth = all(k in val.truth for k in ("fy_front", "fy_rear", "mu_min"))
         if m.kind == "dpm" and has_truth:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 STATES = ("vx", "vy", "r")
@@ -28,7 +30,7 @@ def nrmse_r2(estimate: np.ndarray, truth: np.ndarray) -> dict[str, float]:
             "r2": 1.0 - float(np.sum((est - tru) ** 2)) / ss_tot if ss_tot > 0 else float("nan")}
 
 
-def mean_std(values: list[float]) -> dict[str, float]:
+def mean_std(values: list[float]) -> dict[str, Any]:
     """Mean and (population) standard deviation over seeds, with the per-seed values."""
     a = np.asarray(values, dtype=np.float64)
     return {"mean": float(a.mean()), "std": float(a.std()), "values": [float(v) for v in a]}

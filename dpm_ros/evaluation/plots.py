@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -84,7 +85,7 @@ def plot_cornering_stiffness(t: np.ndarray, c_alpha: np.ndarray, mu: np.ndarray,
     return Path(path)
 
 
-def plot_open_loop(horizon_s: np.ndarray, errors: dict[str, np.ndarray], path: Path) -> Path:
+def plot_open_loop(horizon_s: np.ndarray, errors: dict[str, Any], path: Path) -> Path:
     """RMSE of vx, vy, r vs prediction horizon for each model (open-loop rollouts)."""
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for kind, err in errors.items():

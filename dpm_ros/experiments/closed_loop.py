@@ -14,10 +14,10 @@ from typing import Callable
 import numpy as np
 
 from dpm_ros.experiments.drive_log import DriveLog
-from dpm_ros.frames import as_transmitted
 from dpm_ros.experiments.scripted_drive import PiStep, log_row
-from dpm_ros.mppi.controller import DrivingController
+from dpm_ros.frames import as_transmitted
 from dpm_ros.models.latent_estimator import LatentEstimator
+from dpm_ros.mppi.controller import DrivingController
 from dpm_ros.timebase import ns_to_sec, sec_to_ns
 from dpm_ros.track import Track
 from dpm_ros.vehicle import VehicleSimulator

@@ -23,8 +23,15 @@ import yaml
 
 from dpm_ros.driving.campaign import Episode
 from dpm_ros.experiments.collect import CollectError, episode_meta
-from dpm_ros.graph.stack import (StackSettings, common_params, interface_of, pi_needed, pi_node_params, recorded_topics,
-                                 recorder_follows)
+from dpm_ros.graph.stack import (
+    StackSettings,
+    common_params,
+    interface_of,
+    pi_needed,
+    pi_node_params,
+    recorded_topics,
+    recorder_follows,
+)
 from dpm_ros.paths import config_file
 
 

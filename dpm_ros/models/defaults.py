@@ -21,7 +21,7 @@ def default_model_path(kind: str) -> Path:
     """Path of the shipped model file of ``kind`` ('ffnn' or 'dpm')."""
     if kind not in KINDS:
         raise ValueError(f"model kind must be one of {KINDS}, got {kind!r}")
-    return Path(str(resources.files("dpm_ros.models").joinpath("default", f"{kind}.pt")))
+    return Path(str(resources.files("dpm_ros.models").joinpath("default").joinpath(f"{kind}.pt")))
 
 
 def load_default_model(kind: str, device: str | torch.device = "cpu") -> tuple[nn.Module, dict]:

@@ -226,7 +226,7 @@ class DeepPacejkaModel(nn.Module):
         static axle loads unless ``load_transfer``; ``fx`` weighs ``combined_slip``)."""
         cfg, veh = self.config, self.config.vehicle
         fz_f, fz_r = self.axle_loads(fx)
-        fy_f, fy_r = pacejka(a_f, *front, fz_f), pacejka(a_r, *rear, fz_r)
+        fy_f, fy_r = pacejka(a_f, *front, fz_f), pacejka(a_r, *rear, fz_r)  # type: ignore[call-arg]  # (B, C, D, E)
         if cfg.combined_slip == "ellipse":
             share = front_force_share(fx, veh.drive_front_share, veh.brake_front_share)
             fy_f = fy_f * _ellipse(fx * share, front[2] * fz_f)

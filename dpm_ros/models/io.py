@@ -19,10 +19,10 @@ from typing import Any
 import torch
 from torch import nn
 
+from dpm_ros.limits import MAX_MODEL_FILE_BYTES
 from dpm_ros.models.config import ModelConfig
 from dpm_ros.models.dpm import DeepPacejkaModel
 from dpm_ros.models.ffnn import FeedForwardModel
-from dpm_ros.limits import MAX_MODEL_FILE_BYTES
 from dpm_ros.userfiles import open_regular
 
 FORMAT = "dpm_ros.model"

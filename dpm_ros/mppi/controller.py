@@ -30,7 +30,6 @@ from dpm_ros.mppi.costs import CostFunction
 from dpm_ros.mppi.risk import RiskSpeedLaw
 from dpm_ros.mppi.smppi import SMPPI, PlanResult
 
-
 # Inductor's pattern matcher folds each layer's bias add back into addmm, whose broadcast bias costs
 # a full (K, width) copy per layer on CPU; without it the bias rides in the fused elementwise
 # kernels (≈10 % of a K = 2048 rollout step, measured with ``dpm-ros bench controller``).
@@ -219,8 +218,10 @@ class DrivingController:
             if stop.config.max_steer != cfg.steer_limit:
                 stop.config = SafeStopConfig(max_steer=float(cfg.steer_limit))
             cut = x if x is not None else self._last_state
-            stop.start(*(cut if cut is not None else (v_des, 0.0, 0.0)), steer)
-        steer = stop.steering(*(x if x is not None else (math.nan,) * 3), cfg.dt)
+            vx0, vy0, r0 = cut if cut is not None else (v_des, 0.0, 0.0)
+            stop.start(vx0, vy0, r0, steer)
+        vx1, vy1, r1 = x if x is not None else (math.nan,) * 3
+        steer = stop.steering(vx1, vy1, r1, cfg.dt)
         v_des = min(max(v_des - self.fallback_decel * cfg.dt, cfg.speed_min), cfg.speed_max)
         self.history.reset()
         self.history.last_action = np.array([steer, v_des])

@@ -42,7 +42,7 @@ class CostMap:
     def to(self, device, dtype=None) -> CostMap:
         self.grid = self.grid.to(device=device, dtype=dtype or self.grid.dtype)
         return self
-    
+
     def __call__(self, px: torch.Tensor, py: torch.Tensor) -> torch.Tensor:
         """M at the points (any shape): 1.0 outside (or off the grid), 0.0 inside."""
         if not self.bounded:

@@ -9,7 +9,6 @@ so both run with identical numbers.  :func:`build_controller` turns them into a
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 from typing import Any
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -29,7 +30,7 @@ import torch
 
 from dpm_ros.mppi.config import SMPPIConfig
 from dpm_ros.mppi.costs import CostContext, CostFunction
-from dpm_ros.mppi.rollout import Dynamics, Trajectories, rollout
+from dpm_ros.mppi.rollout import Dynamics, rollout
 
 
 @dataclass
@@ -84,7 +85,7 @@ class SMPPI:
         self.rollout_path = "torch" if self._fast is None else "fast"
         self.reset()
 
-    def reset(self, u_prev: tuple[float, float] = (0.0, 0.0)) -> None:
+    def reset(self, u_prev: Sequence[float] = (0.0, 0.0)) -> None:
         """Forget the plan; the next iteration starts from ``u_prev`` with zero derivatives."""
         kw = {"device": self.device, "dtype": self.dtype}
         self.V = torch.zeros((self.config.horizon, 2), **kw)

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-
 from doc_commands import ROOT, DocCommand, documented, flags
 
 SAMPLE = ROOT / "bags" / "sample"

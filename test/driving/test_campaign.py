@@ -8,8 +8,8 @@ import pytest
 from dpm_ros.driving import (
     MANEUVERS,
     MU_LEVELS,
-    VALIDATION_CORNER_MU,
     V_MAX,
+    VALIDATION_CORNER_MU,
     plan_summary,
     training_campaign,
     validation_campaign,

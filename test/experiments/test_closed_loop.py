@@ -12,7 +12,6 @@ from dpm_ros.models.latent_estimator import LatentEstimator, configured_threshol
 from dpm_ros.mppi.settings import build_controller, load_controller_settings
 from dpm_ros.track import load_track
 
-
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 

@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
-from dpm_ros.models.defaults import load_default_model
 from dpm_ros.experiments import controller_bench as bench
+from dpm_ros.models.defaults import load_default_model
 from dpm_ros.mppi.rollout import rollout
 
 

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from dpm_ros.experiments.control_experiments import Run, summary_row, top_speed_on
 from dpm_ros.experiments.closed_loop import ClosedLoopResult
-from dpm_ros.experiments.drive_log import COLUMNS, DriveLog
+from dpm_ros.experiments.control_experiments import Run, summary_row, top_speed_on
 from dpm_ros.experiments.control_report import table
+from dpm_ros.experiments.drive_log import COLUMNS, DriveLog
 from dpm_ros.track import load_track
 
 

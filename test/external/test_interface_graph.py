@@ -9,7 +9,6 @@ from pathlib import Path
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
 
 from dpm_ros.graph.env import apply_isolated_env
 from dpm_ros.nodes.topics import STATE_QOS, TOPIC_CTRL_DIAG, qos_profile

@@ -9,7 +9,6 @@ at stale_decel (±30 %, from odometry), keeps |β| < 10° and stops; both nodes 
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 
 from dpm_ros.graph.monitor import GraphMonitor

@@ -69,7 +69,6 @@ def _up(ns: str, mu: float, tmp_path) -> subprocess.Popen:
 
 def _graph_snapshot(node, timeout: float = 300.0) -> dict:
     """{(ns, name): (publishers, subscriptions)} once every car's four nodes are matched on odometry."""
-    import rclpy
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -28,7 +28,6 @@ from dpm_ros.faults.up_process import (
 from dpm_ros.faults.up_process import write_up_config as write_config
 from dpm_ros.graph.env import environment, pick_domain_id
 
-
 #: `dpm-ros up` started, signalled and killed as a subprocess seven times: minutes; `make test-long`
 pytestmark = pytest.mark.long
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import ast
 import os
-from collections import Counter
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from types import SimpleNamespace
 

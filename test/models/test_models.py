@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 import torch
 
-from dpm_ros.models import (DeepPacejkaModel, ModelConfig, ModelFileError, VehicleConstants, build_model,
-                            load_model, save_model)
+from dpm_ros.models import (
+    DeepPacejkaModel,
+    ModelConfig,
+    ModelFileError,
+    VehicleConstants,
+    build_model,
+    load_model,
+    save_model,
+)
 from dpm_ros.models.dpm import COEFFICIENTS
 from dpm_ros.models.physics import bicycle, delta_c_alpha, pacejka, slip_angles
 from dpm_ros.vehicle import load_vehicle_params

@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from dpm_ros.mppi import SMPPI, RiskSpeedLaw, SMPPIConfig
-from dpm_ros.mppi.costs import CostContext, CostFunction, SpeedTracking
+from dpm_ros.mppi.costs import CostFunction, SpeedTracking
 from dpm_ros.mppi.rollout import rollout
 
 

@@ -18,7 +18,6 @@ import pytest
 from dpm_ros.graph.env import session_env
 from dpm_ros.graph.processes import executable_command
 
-
 #: every node executable started as a process with each bad start (40 starts): minutes; `make test-long`
 pytestmark = pytest.mark.long
 
