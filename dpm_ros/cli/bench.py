@@ -109,7 +109,7 @@ def run_controller(args: argparse.Namespace) -> int:
         res = run_bench(args.K, args.T, args.iters, compile_=not args.eager, threads=args.threads, peer=peer,
                         latency_k=args.latency_K or None, devices=args.device)
     if args.fast or args.fast_only:
-        from dpm_ros.mppi.bench_fast import fast_rows
+        from dpm_ros.experiments.controller_bench_fast import fast_rows
 
         from dpm_ros.provenance import command_line, git_commit
 

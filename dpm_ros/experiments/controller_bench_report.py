@@ -35,7 +35,7 @@ def write_controller_report(res: dict, path: Path, notes: str = "") -> Path:
     if res.get("rows"):
         L += _main_section(res, m)
     if res.get("fast_rows"):
-        from dpm_ros.mppi.bench_fast import fast_table
+        from dpm_ros.experiments.controller_bench_fast import fast_table
 
         L += ["## The fast rollout (`rollout: fast`), interleaved with its peers", "",
               "Each repeat times one SMPPI iteration of each candidate and one GEMM-rate sample back to back "

@@ -59,7 +59,7 @@ def drive_circle(model, controller: str, mu: float, laps: int, overrides: dict |
 
 
 def circle_summary(res, mu: float, laps: int) -> dict:
-    from dpm_ros.experiments.control_experiments import CIRCLE_R, G, V_MAX
+    from dpm_ros.experiments.control_experiments import CIRCLE_R, V_MAX, G
 
     ref = min(V_MAX, math.sqrt(mu * G * CIRCLE_R))
     return {"laps_completed": res.laps_completed, "laps_total": laps, "left_track": bool(res.left_track),

@@ -7,7 +7,6 @@ sentences are built from the same means, so text and JSON cannot disagree.
 from __future__ import annotations
 
 import json
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np

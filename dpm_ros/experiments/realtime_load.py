@@ -376,8 +376,9 @@ def run_realtime_load(cfg: LoadConfig, progress: bool = True) -> dict:
 
 
 def _laps_since(track, s: Samples, t0: float) -> float:
-    from dpm_ros.evaluation.drive_score import laps_of
     import numpy as np
+
+    from dpm_ros.evaluation.drive_score import laps_of
 
     od = [r for r in s.odom if r[1] >= t0]
     if len(od) < 2:

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dpm_ros.experiments.sensing_names import remedy_name, run_label
+
 PRESETS = ("ideal", "rtk_ins", "consumer_ins", "wheel_imu_ekf")
 MU_CIRCLE = (0.55, 0.5, 0.45, 0.4)
 DRY_MU, LOW_MU = 1.0, 0.4
@@ -202,17 +204,6 @@ class SensingRun:
     def label(self) -> str:
         lab = run_label(self.preset, self.track, self.mu, self.filter_tau, self.risk_floor)
         return lab if self.model == "dpm" else f"{Path(self.model).stem}_{lab}"
-
-
-def run_label(preset: str, track: str, mu, filter_tau: float, risk_floor: float = 0.0) -> str:
-    """A run's file stem under runs/ (without a floor: the name it had before the floor existed)."""
-    return f"{preset}_{track}_mu{mu}_tau{filter_tau:g}" + (f"_floor{risk_floor:g}" if risk_floor else "")
-
-
-def remedy_name(filter_tau: float, risk_floor: float = 0.0) -> str:
-    """'off', 'τ 1 s', 'floor 8000', 'τ 1 s + floor 8000'."""
-    parts = ([f"τ {filter_tau:g} s"] if filter_tau else []) + ([f"floor {risk_floor:g}"] if risk_floor else [])
-    return " + ".join(parts) or "off"
 
 
 def drive_dpmr(run: SensingRun, progress: bool = False):

@@ -81,7 +81,7 @@ def plot_floor_trade_off(est: dict, path: Path) -> None:
 
 def plot_closed_loop(out_dir: Path, rows: list[dict], path: Path) -> None:
     """ΔCα and v_ref over the first lap at μ 0.4 on the circle, per preset (with/without the remedy)."""
-    from dpm_ros.experiments.sensing_experiment import remedy_name, run_label
+    from dpm_ros.experiments.sensing_names import remedy_name, run_label
 
     plt = _plt()
     presets = list(dict.fromkeys(r["preset"] for r in rows))
@@ -117,7 +117,7 @@ def _f(v, fmt=".3f") -> str:
 
 
 def write_readme(res: dict, out_dir: Path) -> None:
-    from dpm_ros.experiments.sensing_experiment import remedy_name, run_label
+    from dpm_ros.experiments.sensing_names import remedy_name, run_label
 
     est, rows = res["estimation"], res["closed_loop"]
     s = res["settings"]

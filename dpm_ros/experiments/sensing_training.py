@@ -37,8 +37,13 @@ def compare_models(models: dict[str, str], presets, mus, laps: int, out_dir: Pat
     from tqdm import tqdm
 
     from dpm_ros.experiments.control_experiments import save_log
-    from dpm_ros.experiments.sensing_experiment import (SensingRun, drive_dpmr, drive_episodes, estimation_metrics,
-                                                        run_row)
+    from dpm_ros.experiments.sensing_experiment import (
+        SensingRun,
+        drive_dpmr,
+        drive_episodes,
+        estimation_metrics,
+        run_row,
+    )
     from dpm_ros.models.defaults import resolve_model
     from dpm_ros.models.latent_estimator import configured_threshold
 

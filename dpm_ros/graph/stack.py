@@ -196,12 +196,16 @@ def start_stack(graph: Any, settings: StackSettings, *, recorder_params: dict[st
                     **({"use_sim_time": iface.external.use_sim_time} if settings.external else {}),
                     **(recorder_params or {}), **settings.node_params.get("bag_recorder", {})})
     if pi_needed(settings, iface):
-        procs["pi_controller"] = graph.start("pi_controller", params_files=scoped_files(settings, [config_file("pi_controller.yaml")], graph.log_dir), **at("pi_controller"),
+        procs["pi_controller"] = graph.start("pi_controller",
+                                             params_files=scoped_files(settings, [config_file("pi_controller.yaml")],
+                                                                       graph.log_dir), **at("pi_controller"),
                                              params={**pi_node_params(settings, iface),
                                                      **settings.node_params.get("pi_controller", {})})
     ctrl = {**controller_node_params(settings, iface), **settings.node_params.get("smppi_controller", {})}
     if ctrl.get("risk_aware"):
-        procs["dpm_estimator"] = graph.start("dpm_estimator", params_files=scoped_files(settings, [config_file("dpm_estimator.yaml")], graph.log_dir), **at("dpm_estimator"),
+        procs["dpm_estimator"] = graph.start("dpm_estimator",
+                                             params_files=scoped_files(settings, [config_file("dpm_estimator.yaml")],
+                                                                       graph.log_dir), **at("dpm_estimator"),
                                              params={**estimator_node_params(settings, iface),
                                                      **settings.node_params.get("dpm_estimator", {})})
     procs["smppi_controller"] = graph.start(

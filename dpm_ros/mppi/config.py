@@ -6,7 +6,6 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-
 #: how SMPPI rolls its samples out: the torch model step by step, or the blocked CPU kernel
 ROLLOUTS = ("torch", "fast")
 

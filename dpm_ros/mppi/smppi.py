@@ -30,7 +30,7 @@ import torch
 
 from dpm_ros.mppi.config import SMPPIConfig
 from dpm_ros.mppi.costs import CostContext, CostFunction
-from dpm_ros.mppi.rollout import Dynamics, rollout
+from dpm_ros.mppi.rollout import Dynamics, Trajectories, rollout
 
 
 @dataclass

@@ -173,7 +173,7 @@ class SmppiControllerNode(Node):
         if self.trigger == "timer" and self.wait_for_risk and self.risk_aware:
             self.wait_for_risk = False       # a realtime loop cannot wait: newest estimate within risk_timeout
         if self.trigger == "timer":          # deadline keeping: fewer samples when a plan would overrun (before
-            from dpm_ros.mppi.settings import anytime_policy   # the warm-up, which compiles every rung)
+            from dpm_ros.mppi.settings import anytime_policy  # the warm-up, which compiles every rung)
 
             self.core.enable_anytime(anytime_policy(self.values, DEADLINE_FRACTION * self.core.smppi.config.dt))
         if p["compile"]:

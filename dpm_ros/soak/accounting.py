@@ -40,7 +40,7 @@ def recorder_stats(bag_dir: Path) -> dict[str, Any]:
 def bag_sequences(bag_dir: Path) -> dict[str, dict[str, Any]]:
     """Per topic: the runs of the MCAP records' sequence numbers (file order = reception order), the
     message count and the largest reception-to-source delay (log_time - publish_time) [ms]."""
-    from mcap.reader import make_reader      # the independent reader, not ours
+    from mcap.reader import make_reader  # the independent reader, not ours
 
     out: dict[str, dict[str, Any]] = {}
     for path in bag_files(bag_dir):

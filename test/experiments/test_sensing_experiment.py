@@ -5,8 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dpm_ros.experiments.sensing_experiment import (SensingRun, auc, floor_trade_off, floored, plan, reusable_row,
-                                                    sensed_episode, v_ref_series)
+from dpm_ros.experiments.sensing_experiment import (
+    SensingRun,
+    auc,
+    floor_trade_off,
+    floored,
+    plan,
+    reusable_row,
+    sensed_episode,
+    v_ref_series,
+)
 
 
 def test_auc_is_the_probability_of_a_higher_low_mu_value():

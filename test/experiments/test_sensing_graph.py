@@ -4,7 +4,6 @@ answering each of them (msg_docs/sensing.md)."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
 
@@ -36,9 +35,9 @@ def test_dpmr_with_sensing_over_the_graph_equals_in_process(tmp_path):
     spec = f"{f}:rough"
     ov = {"model": "dpm", "samples": 32, "horizon": 10, "risk_aware": True, "compile": False}
     captured = {}
-    graph = run_graph_closed_loop(GraphLoopConfig(track="circle", laps=1, max_time=4.0, mu=0.5, controller=ov,
-                                                  estimator={}, sim_params={"sensing": spec, "sensing_seed": 5},
-                                                  on_monitor=lambda m: captured.setdefault("mon", m)))
+    run_graph_closed_loop(GraphLoopConfig(track="circle", laps=1, max_time=4.0, mu=0.5, controller=ov,
+                                          estimator={}, sim_params={"sensing": spec, "sensing_seed": 5},
+                                          on_monitor=lambda m: captured.setdefault("mon", m)))
     v = load_controller_settings(overrides=ov)
     track = load_track("circle", mu=0.5)
     model = load_default_model("dpm")[0]

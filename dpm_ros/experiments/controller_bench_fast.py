@@ -16,7 +16,7 @@ import time
 
 import torch
 
-from dpm_ros.mppi.bench import bench_history, bench_pose, mlp_flops, pytorch_mppi_command
+from dpm_ros.experiments.controller_bench import bench_history, bench_pose, mlp_flops, pytorch_mppi_command
 
 
 def _gemm_once(n: int = 1024, reps: int = 3) -> tuple[float, float]:
