@@ -110,7 +110,6 @@ def run_controller(args: argparse.Namespace) -> int:
                         latency_k=args.latency_K or None, devices=args.device)
     if args.fast or args.fast_only:
         from dpm_ros.experiments.controller_bench_fast import fast_rows
-
         from dpm_ros.provenance import command_line, git_commit
 
         res["command"], res["git"] = command_line(), git_commit()
