@@ -179,7 +179,7 @@ def test_cuda_torch_rollout_matches_cpu_kernel():
 @pytest.mark.long      # two controllers and the circle's cost map: ≈ 40 s on this loaded machine
 def test_bench_fast_rows_have_every_figure():
     """``dpm-ros bench controller --fast``'s rows (tiny, eager, no peer): each figure there and consistent."""
-    from dpm_ros.mppi.bench_fast import fast_rows, fast_table
+    from dpm_ros.experiments.controller_bench_fast import fast_rows, fast_table
 
     seen = []
     try:
