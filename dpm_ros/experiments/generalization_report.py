@@ -184,16 +184,19 @@ def _plot_bars(rows, conditions, evals, metric, title: str, path: Path) -> Path 
         return None
     metrics = [metric] if isinstance(metric, str) else list(metric)
     groups = [(c, k) for c in conditions for k in MODELS]
-    colors = {"ffnn": ("tab:orange", "#f7c89b", "#a0522d", "#ffe4c4"),
-              "dpm": ("tab:blue", "#a6c8e8", "#1f3b73", "#d6e6f5")}
-    fig, axes = plt.subplots(len(metrics), 1, figsize=(max(6, 1.4 * len(evals)), 3.3 * len(metrics)), squeeze=False)
+    import matplotlib.cm as cm
+
+    shade = [0.85 - 0.55 * i / max(1, len(conditions) - 1) for i in range(len(conditions))]   # dark: first
+    colors = {"ffnn": [cm.Oranges(v) for v in shade], "dpm": [cm.Blues(v) for v in shade]}
+    width = max(6.0, 1.4 * len(evals), 2.0 + 0.3 * len(groups) * len(evals))
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(width, 3.3 * len(metrics)), squeeze=False)
     w = 0.8 / len(groups)
     for ax, met in zip(axes[:, 0], metrics):
         for gi, (c, k) in enumerate(groups):
             st = [_stats(rows, condition=c, model=k, eval=e, metric=met) for e in evals]
             x = np.arange(len(evals)) + (gi - (len(groups) - 1) / 2) * w
             ax.bar(x, [s[0] for s in st], w, yerr=[s[1] for s in st], capsize=2,
-                   color=colors[k][conditions.index(c) % 4], edgecolor="k", linewidth=0.4,
+                   color=colors[k][conditions.index(c)], edgecolor="k", linewidth=0.4,
                    label=f"{'FF-NN' if k == 'ffnn' else 'DPM'}, {c}")
         ax.set_xticks(np.arange(len(evals)))
         ax.set_xticklabels(evals, rotation=20, ha="right", fontsize=8)
@@ -309,9 +312,11 @@ def quality_section(doc, out: Path) -> str:
             r["condition"] = c.rsplit("_order", 1)[0]
     def _order(c):
         try:
-            return (0, float(str(c)[4:].split("min")[0]))       # all_<minutes>min first, by size
+            if str(c).startswith("all_"):
+                return (0, float(str(c)[4:].split("min")[0]), "")   # all_<minutes>min first, by size
         except ValueError:
-            return (1, str(c))
+            pass
+        return (1, 0.0, str(c))
 
     conds = sorted({r.get("condition") for r in rows}, key=_order)
     evals = sorted({r["eval"] for r in rows})
@@ -333,7 +338,7 @@ def quality_section(doc, out: Path) -> str:
             f = _stats(rows, eval=e, condition=c, model="ffnn", metric="sampled_pos_3s")[0]
             d = _stats(rows, eval=e, condition=c, model="dpm", metric="sampled_pos_3s")[0]
             if np.isfinite(f) and np.isfinite(d):
-                parts.append(f"trained on {c}: {_winner(f, d)}")
+                parts.append(f"{e[len('smppi_samples_'):]}, trained on {c}: {_winner(f, d)}")
     n = max((r.get("rollouts", 0) for r in rows), default=0)
     return ("## 4. Closed-loop model quality\n\nA circle run of the shipped DPM controller is replayed; along it, "
             "the action sequences SMPPI samples at a state (same generator state, noise and clamps) are driven on a "
