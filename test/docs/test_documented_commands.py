@@ -118,6 +118,12 @@ WAYS: dict[str, Way] = {
         Way("simple", "3 s at the stated rates, one 2-s step-up run",
             subs=(("--seconds 30", "--seconds 3"),), add=("--steps", "2", "--step-seconds", "2"), ok=(0, 1),
             expect="limit:", makes=("results/soak/recorder_30s.json",), timeout=600.0),
+    ("dpm-ros bench soak-plot results/soak/soak_lockstep.json results/soak/soak_realtime.json "
+     "--out results/soak/soak_60min.png --table results/soak/soak_60min.md"):
+        Way("simple", "re-plots the committed soak results (read from the repository, written to the work folder)",
+            subs=(("results/soak/soak_lockstep.json", str(ROOT / "results/soak/soak_lockstep.json")),
+                  ("results/soak/soak_realtime.json", str(ROOT / "results/soak/soak_realtime.json"))),
+            makes=("results/soak/soak_60min.png", "results/soak/soak_60min.md"), timeout=240.0),
     "dpm-ros up":
         Way("simple", "lockstep, 2 s simulated, fast controller settings (realtime until Ctrl-C otherwise)",
             add=("--mode", "lockstep", "--duration", "2", *FAST_UP), expect="up: exit codes"),
