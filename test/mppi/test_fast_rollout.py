@@ -12,6 +12,8 @@ so the padded lanes and the split over threads are covered too.
 from __future__ import annotations
 
 import dataclasses
+import os
+import shutil
 
 import pytest
 import torch
@@ -29,9 +31,13 @@ RTOL = 1e-5
 
 
 def _fast_or_skip(model, dtype):
+    """Skip only where no C++ compiler exists (the torch path is what runs there); a kernel that fails
+    to build where a compiler exists is a failure, not a skip."""
     try:
         return FastRollout(model, dtype, threads=2)
-    except FastRolloutError as err:    # no C++ compiler on this machine: the torch path is what runs
+    except FastRolloutError as err:
+        if os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++"):
+            raise
         pytest.skip(f"fast rollout unavailable: {err}")
 
 
