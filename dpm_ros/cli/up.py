@@ -177,7 +177,7 @@ def ready_pid(probe) -> set[str]:
 
 def wait_until_ready(probe, graph, ctrl, timeout: float, log_dir) -> None:
     """Spin until ``ctrl`` (the controller's NodeProcess) reports ready; a node dying meanwhile is an error."""
-    from dpm_ros.graph.supervisor import describe_exit
+    from dpm_ros.graph.supervisor import describe_exit, last_error_line
 
     def done() -> bool:
         return str(ctrl.pid) in ready_pid(probe) or any(not p.running() for p in graph.processes)
@@ -186,7 +186,7 @@ def wait_until_ready(probe, graph, ctrl, timeout: float, log_dir) -> None:
     dead = [p for p in graph.processes if not p.running()]
     if dead:
         raise RuntimeError("; ".join(f"node {p.label} (pid {p.pid}) died during start-up: {describe_exit(p.returncode)}, "
-                                     f"log {p.log_path}" for p in dead))
+                                     f"log {p.log_path}; last log line: {last_error_line(p.log_path)}" for p in dead))
     if not ok:
         raise RuntimeError(f"the controller (pid {ctrl.pid}) did not report ready within {timeout:.0f} s; "
                            f"node logs in {log_dir}")
