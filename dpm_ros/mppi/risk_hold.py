@@ -34,10 +34,15 @@ class RiskHold:
     first_wait_ns: int = 2_000_000_000
 
     def __post_init__(self) -> None:
-        if self.timeout_ns <= 0 or self.hold_ns < 0 or self.first_wait_ns < 0:
-            raise ValueError(f"need timeout > 0, hold >= 0 and first wait >= 0, got {self.timeout_ns} ns, "
-                             f"{self.hold_ns} ns, {self.first_wait_ns} ns")
+        self.set_limits(self.timeout_ns, self.hold_ns, self.first_wait_ns)
         self.reset()
+
+    def set_limits(self, timeout_ns: int, hold_ns: int, first_wait_ns: int) -> None:
+        """The three limits, validated (at construction and when the node's parameters change)."""
+        if timeout_ns <= 0 or hold_ns < 0 or first_wait_ns < 0:
+            raise ValueError(f"need timeout > 0, hold >= 0 and first wait >= 0, got {timeout_ns} ns, "
+                             f"{hold_ns} ns, {first_wait_ns} ns")
+        self.timeout_ns, self.hold_ns, self.first_wait_ns = int(timeout_ns), int(hold_ns), int(first_wait_ns)
 
     def reset(self) -> None:
         """A new timeline: nothing known."""

@@ -127,6 +127,10 @@ def check_values(v: dict[str, Any]) -> str | None:
     return None
 
 
+def risk_hold_limits(p) -> tuple[int, int, int]:
+    """RiskHold's limits in ns from the parameters risk_timeout, risk_hold and risk_first_wait [s]."""
+    return sec_to_ns(p["risk_timeout"]), sec_to_ns(p["risk_hold"]), sec_to_ns(p["risk_first_wait"])
+
 class SmppiControllerNode(Node):
     """See the module docstring."""
 
@@ -156,8 +160,7 @@ class SmppiControllerNode(Node):
         self.wait_for_risk = bool(p["wait_for_risk"])
         self._odom: StampBuffer[OdomState] = StampBuffer(BUFFER)
         self._risk: StampBuffer[float] = StampBuffer(BUFFER)
-        self.risk_hold = RiskHold(sec_to_ns(p["risk_timeout"]), sec_to_ns(p["risk_hold"]),
-                                  sec_to_ns(p["risk_first_wait"]))
+        self.risk_hold = RiskHold(*risk_hold_limits(p))
         self._first_state: tuple[Verdict, OdomState] | None = None   # held until the first ΔCα (timer mode)
         self.odom_in = StampedInput(self, "odometry", p["stamp_window"])
         self.risk_in = StampedInput(self, "ΔCα estimate", p["stamp_window"])
@@ -298,9 +301,7 @@ class SmppiControllerNode(Node):
             self.core.fallback_decel = float(self.values["fallback_decel"])
             if self.loop is not None:
                 self.loop.stop_step = self.core.fallback_decel * self.core.smppi.config.dt
-        self.risk_hold.timeout_ns = sec_to_ns(self.params["risk_timeout"])
-        self.risk_hold.hold_ns = sec_to_ns(self.params["risk_hold"])
-        self.risk_hold.first_wait_ns = sec_to_ns(self.params["risk_first_wait"])
+        self.risk_hold.set_limits(*risk_hold_limits(self.params))
         self.get_logger().info(f"parameters changed: {sorted(names)}")
 
     def _on_risk(self, msg: Vector3Stamped) -> None:
