@@ -82,7 +82,6 @@ class SMPPI:
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         self.infeasible = 0                       # iterations with no finite cost (previous plan kept)
         self._fast, self.rollout_note = _fast_rollout(self.model, cfg, self.dtype)
-        self.rollout_path = "torch" if self._fast is None else "fast"
         self.reset()
 
     def reset(self, u_prev: Sequence[float] = (0.0, 0.0)) -> None:
@@ -150,6 +149,11 @@ class SMPPI:
         self.V = torch.cat([self.V[1:], self.V[-1:]], dim=0)
         result.seconds = time.perf_counter() - t0
         return result
+
+    @property
+    def rollout_path(self) -> str:
+        """Which rollout the plans use: 'fast' (the kernel) or 'torch'."""
+        return "torch" if self._fast is None else "fast"
 
     def _roll(self, history: torch.Tensor, pose: torch.Tensor, actions: torch.Tensor) -> Trajectories:
         """The rollout of ``actions`` (K, T, 2): the fast kernel (``rollout: fast``) or the torch model."""
